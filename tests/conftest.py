@@ -1,0 +1,8 @@
+import pytest
+
+from tsm_tools.scenarios import load
+
+
+@pytest.fixture
+def scenario():
+    return load

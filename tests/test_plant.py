@@ -1,0 +1,148 @@
+import math
+
+import numpy as np
+import pytest
+
+from tsm_msgs_py.params import build
+from tsm_plant.friction import FrictionParams, friction_force, shape_factor, zeta_rate
+from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
+from tsm_plant.sensors import Encoder, Loadcells, SensorParams, torque_from_tensions
+
+
+def test_shape_factor_finite_for_large_speeds():
+    for xd in np.concatenate([-np.logspace(-3, 3, 200), np.logspace(-3, 3, 200), [0.0, 1e3, -1e3]]):
+        for x, xdd in [(0.3, 50.0), (-2.0, -1e3), (5.0, 1e3)]:
+            phi = shape_factor(x, float(xd), xdd)
+            assert math.isfinite(phi)
+            assert -1.0 <= phi <= 2.0
+
+
+def test_shape_factor_matches_paper_form_where_it_does_not_overflow():
+    for x, xd, xdd in [(0.2, 0.5, 1.0), (-1.0, -0.3, 2.0), (0.7, 2.0, -4.0)]:
+        e = math.exp(2 * xd)
+        assert shape_factor(x, xd, xdd) == pytest.approx((e + math.tanh(x) * math.tanh(xdd)) / (e + 1))
+
+
+def test_hysteresis_loop_closes_and_zeta_bounded():
+    """Periodic actuator motion: (x, F) traces the same closed loop every cycle."""
+    p = FrictionParams()
+    w, amp, dt = 2 * math.pi * 0.5, 0.5, 1e-4
+    zeta, loops = 0.0, []
+    for cycle in range(6):
+        f_cycle = []
+        for i in range(int(2.0 / dt)):
+            t = (cycle * int(2.0 / dt) + i) * dt
+            x, xd, xdd = amp * math.sin(w * t), amp * w * math.cos(w * t), -amp * w * w * math.sin(w * t)
+            f_cycle.append(friction_force(p, x, xd, xdd, zeta))
+            k1 = zeta_rate(p, zeta, xd)
+            zeta += dt * zeta_rate(p, zeta + 0.5 * dt * k1, xd)
+            assert abs(zeta) < 2.0
+        loops.append(np.array(f_cycle))
+    # The loop closes: the last two cycles coincide, and it is a loop, not a curve.
+    assert np.max(np.abs(loops[-1] - loops[-2])) < 1e-6
+    f = loops[-1]
+    n = f.size
+    up, down = f[n // 8], f[3 * n // 8]   # same x (sin symmetric), opposite velocity
+    assert abs(up - down) > 1e-3
+
+
+def test_joint_comes_to_rest_without_input_or_disturbance():
+    plant = TsmPlant(build(PlantParams, {'environment.A_d': 0.0}))
+    plant.set_state(y=0.3, yd=-0.5)
+    peaks = []
+    for _ in range(9):      # 90 s in 10 s windows: the oscillation dies out
+        peaks.append(max(abs(plant.truth().yd) for _ in range(1000) if plant.step(0.0) is None))
+    tr = plant.truth()
+    assert all(b < a for a, b in zip(peaks, peaks[1:]))
+    assert abs(tr.yd) < 1e-5
+    assert abs(tr.ydd) < 1e-4
+    # At rest, the spring balances the friction offset: y = −r_o·(k_ζ·ζ + F_0)/k_e-ish, small.
+    assert abs(tr.y) < 0.05
+
+
+def test_encoder_steps_are_exactly_one_count():
+    enc = Encoder(SensorParams(), rng=np.random.default_rng(3))
+    assert enc.resolution == math.pi / 7200
+    angles = np.linspace(-0.5, 0.5, 200001)
+    readings = np.array([enc.read(a) for a in angles])
+    steps = np.diff(readings)
+    nonzero = steps[steps != 0.0]
+    counts = nonzero / (math.pi / 7200)
+    np.testing.assert_allclose(counts, 1.0, rtol=1e-9)
+    assert np.max(np.abs(readings - angles)) <= math.pi / 7200
+    assert enc.read(0.0) == 0.0
+
+
+def test_noise_free_loadcells_give_the_torque():
+    params = SensorParams(loadcell_noise=0.0, pretension=7.0)
+    cells = Loadcells(params, r_i=0.025, rng=np.random.default_rng(0))
+    for u in (-0.8, -0.01, 0.0, 0.3, 1.0):
+        t1, t2 = cells.read(u)
+        assert torque_from_tensions(t1, t2, r_i=0.025) == pytest.approx(u, abs=1e-15)
+        assert (t1 + t2) / 2 == pytest.approx(7.0)
+
+
+def test_loadcell_noise_is_seeded():
+    reads = []
+    for _ in range(2):
+        plant = TsmPlant(PlantParams(seed=11))
+        reads.append([plant.measure().tension_1 for _ in range(5)])
+    assert reads[0] == reads[1]
+    assert TsmPlant(PlantParams(seed=12)).measure().tension_1 != reads[0][0]
+
+
+def test_torque_is_saturated_and_counted():
+    plant = TsmPlant(PlantParams(u_max=0.2))
+    plant.step(5.0)
+    assert plant.truth().applied_torque == 0.2
+    plant.step(-0.1)
+    assert plant.saturations == 1
+
+
+def test_non_finite_command_is_a_fault():
+    with pytest.raises(PlantFault, match='non-finite'):
+        TsmPlant().step(math.nan)
+
+
+def test_varied_configuration_stays_in_range_and_is_smooth():
+    plant = TsmPlant(build(PlantParams, {'configuration.mode': 'varied', 'seed': 4}))
+    c = plant.configuration
+    t = np.arange(0.0, 200.0, 0.01)
+    theta = np.array([c.theta(x) for x in t])
+    p = c.params
+    assert theta.min() >= p.theta_min and theta.max() <= p.theta_max
+    assert theta.max() - theta.min() > 0.3 * (p.theta_max - p.theta_min)
+    # Smooth: no faster than the fastest wander component allows.
+    rate_bound = 2 * math.pi * p.f_max * 0.5 * (p.theta_max - p.theta_min)
+    assert np.max(np.abs(np.diff(theta))) / 0.01 <= rate_bound
+    fixed = TsmPlant(PlantParams())
+    assert fixed.configuration.scale(12.3) == 1.0
+
+
+def test_rk4_converges_with_sub_step():
+    """Halving the sub-step changes the 2 s response by far less than the encoder count."""
+    ys = []
+    for sub in (10, 20):
+        plant = TsmPlant(build(PlantParams, {'substeps': sub}))
+        for k in range(200):
+            plant.step(0.3 * math.sin(0.02 * k))
+        ys.append(plant.truth().y)
+    assert abs(ys[0] - ys[1]) < 1e-6
+
+
+def test_inlined_dynamics_equal_the_friction_module():
+    rng = np.random.default_rng(0)
+    params = build(PlantParams, {'joint.r_i': 0.02, 'environment.A_d': 0.2})
+    plant = TsmPlant(params)
+    p = params
+    k = p.joint.r_o / p.joint.r_i
+    for _ in range(200):
+        t, y, yd, z, a, u, s = rng.normal(size=7) * [5, 0.5, 1, 0.5, 3, 0.3, 0.2] + [5, 0, 0, 0, 0, 0, 1]
+        ydd, zd, f, t_o = plant._terms(t, y, yd, z, a, u, s)
+        f_ref = friction_force(p.friction, k * y, k * yd, k * a, z, s)
+        assert f == pytest.approx(f_ref, rel=1e-12, abs=1e-15)
+        assert zd == pytest.approx(zeta_rate(p.friction, z, k * yd), rel=1e-12, abs=1e-15)
+        t_d = 0.2 * math.sin(2 * math.pi * 0.1 * t)
+        expected = (p.joint.r_o * (u / p.joint.r_i - f_ref) - p.environment.k_e * y - t_d - p.joint.c * yd) / p.joint.m
+        assert ydd == pytest.approx(expected, rel=1e-12, abs=1e-12)
+        assert t_o == pytest.approx(p.joint.r_o * (u / p.joint.r_i - f_ref), rel=1e-12, abs=1e-15)

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>tsm_controller</name>
+  <version>0.1.0</version>
+  <description>Adaptive backstepping and PID controllers for the TSM joint.</description>
+  <maintainer email="maintainers@tsm-control.org">TSM control stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>tsm_msgs_py</exec_depend>
+  <exec_depend>tsm_plant</exec_depend>
+  <exec_depend>tsm_estimator</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,128 @@
+"""Adaptive backstepping control of the TSM joint, eq. (6)–(14) of Do et al.
+
+    ξ_1 = y − y_r                                                   (6)
+    ξ_2 = ẏ − ẏ_r + α_1·ξ_1,   ξ̇_1 = ξ_2 − α_1·ξ_1                (7), (8)
+    φ   = [x_i·φ(x_i, ẋ_i, ẍ_i), ẋ_i, ẏ]ᵀ                           (5)
+    u   = (r_i/r_o)·(m̂·ū − D̂*·tanh(ξ_2/ε))                          (10)
+    ū   = ÿ_r − α_1·ξ̇_1 − ξ_1 − α_2·ξ_2 − Θ̂ᵀ·φ                      (11)
+    dΘ̂/dt  = k_Θ·ξ_2·φ − σ_1·Θ̂                                      (12)
+    dm̂/dt  = −k_m·ξ_2·ū − σ_2·m̂                                     (13)
+    dD̂*/dt = k_D·ξ_2·tanh(ξ_2/ε) − σ_3·D̂*                           (14)
+
+The laws run in discrete time at the control period T: u_k is computed from the
+estimates at t_k, then the adaptive states take one forward-Euler step.
+
+Two standard robust-adaptive additions, both switchable and off in the paper's
+configuration:
+
+- ``projection``: m̂ is kept inside [m_min, m_max] and D̂* inside [0, D_max]. m̂
+  multiplies the whole feedback gain, so an unbounded m̂ multiplies the loop gain;
+  at 100 Hz with a noisy, lagging velocity estimate that is what destabilises the loop.
+- ``dead_zone``: laws (12)–(14) pause while |ξ_2| is inside the dead-zone. The m̂ and
+  D̂* laws are sign-definite in ξ_2 (−ξ_2·ū ≈ α_2·ξ_2², ξ_2·tanh(ξ_2/ε) ≥ 0), so
+  estimator noise on ξ_2 alone makes them drift upwards; the dead-zone stops that.
+- ``saturation_aware``: the controller clips its command to ±u_max and freezes the
+  m̂ and D̂* updates while clipped, so the adaptation does not wind up on torque the
+  actuator cannot give.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from tsm_controller.base import Feedback
+from tsm_controller.reference import ReferenceSample
+from tsm_msgs_py.params import ParameterError, ParamGroup, spec
+from tsm_plant.friction import shape_factor
+
+_POS = {'low': 0.0, 'low_open': True}
+_NONNEG = {'low': 0.0}
+
+
+@dataclass(frozen=True)
+class AdaptiveBacksteppingParams(ParamGroup):
+    """Defaults: the paper's §IV gains, no projection, no saturation awareness."""
+
+    period: float = spec(0.01, high=1.0, doc='control period T [s]', **_POS)
+    alpha_1: float = spec(10.0, doc='backstepping gain alpha_v1 [1/s]', **_POS)
+    alpha_2: float = spec(15.0, doc='backstepping gain alpha_v2 [1/s]', **_POS)
+    k_theta: float = spec(0.5, doc='adaptation gain k_Theta', **_NONNEG)
+    k_m: float = spec(0.5, doc='adaptation gain k_m', **_NONNEG)
+    k_D: float = spec(1.0, doc='adaptation gain k_D', **_NONNEG)
+    sigma_1: float = spec(0.01, doc='sigma-modification of Theta_hat [1/s]', **_NONNEG)
+    sigma_2: float = spec(0.01, doc='sigma-modification of m_hat [1/s]', **_NONNEG)
+    sigma_3: float = spec(0.01, doc='sigma-modification of D_hat [1/s]', **_NONNEG)
+    epsilon: float = spec(0.05, doc='smoothing width epsilon of tanh(xi_2/epsilon)', **_POS)
+    r_i: float = spec(0.025, doc='actuator pulley radius r_i [m]', **_POS)
+    r_o: float = spec(0.025, doc='joint pulley radius r_o [m]', **_POS)
+    m_hat_0: float = spec(0.0, doc='initial m_hat [kg·m²]')
+    D_hat_0: float = spec(0.0, doc='initial D_hat [N·m]')
+    projection: bool = spec(False, doc='project m_hat onto [m_min, m_max]')
+    m_min: float = spec(0.0, doc='lower bound of m_hat under projection [kg·m²]', **_NONNEG)
+    m_max: float = spec(1.0, doc='upper bound of m_hat under projection [kg·m²]', **_POS)
+    D_max: float = spec(10.0, doc='upper bound of D_hat under projection (lower bound 0) [N·m]', **_POS)
+    dead_zone: float = spec(0.0, doc='adaptation dead-zone: laws (12)-(14) pause while |xi_2| <= dead_zone', **_NONNEG)
+    saturation_aware: bool = spec(False, doc='clip u to u_max and freeze m_hat, D_hat while clipped')
+    u_max: float = spec(1.0, doc='torque limit the controller assumes [N·m]', **_POS)
+
+    def check(self) -> None:
+        if self.m_min > self.m_max:
+            raise ParameterError(
+                f'parameter m_min = {self.m_min!r} is invalid: must be <= m_max ({self.m_max!r})')
+
+
+class AdaptiveBackstepping:
+    """The paper's adaptive backstepping controller, eq. (10)–(14)."""
+
+    def __init__(self, params: AdaptiveBacksteppingParams | None = None) -> None:
+        self.params = params or AdaptiveBacksteppingParams()
+        self.reset()
+
+    def reset(self) -> None:
+        p = self.params
+        self.theta_hat = [0.0, 0.0, 0.0]
+        self.m_hat = self._project(p.m_hat_0)
+        self.D_hat = self._project_d(p.D_hat_0)
+        self.saturated = False
+        self._last: dict[str, float] = {'xi_1': 0.0, 'xi_2': 0.0, 'u_bar': 0.0}
+
+    def _project(self, m_hat: float) -> float:
+        p = self.params
+        return min(max(m_hat, p.m_min), p.m_max) if p.projection else m_hat
+
+    def _project_d(self, d_hat: float) -> float:
+        return min(max(d_hat, 0.0), self.params.D_max) if self.params.projection else d_hat
+
+    def update(self, reference: ReferenceSample, feedback: Feedback) -> float:
+        p = self.params
+        j, a = feedback.joint, feedback.actuator
+        xi_1 = j.position - reference.position                                     # (6)
+        xi_2 = j.velocity - reference.velocity + p.alpha_1 * xi_1                   # (7)
+        xi_1_dot = xi_2 - p.alpha_1 * xi_1                                          # (8)
+        phi = (a.position * shape_factor(a.position, a.velocity, a.acceleration),
+               a.velocity, j.velocity)                                              # (5)
+        th = self.theta_hat
+        u_bar = (reference.acceleration - p.alpha_1 * xi_1_dot - xi_1 - p.alpha_2 * xi_2
+                 - (th[0] * phi[0] + th[1] * phi[1] + th[2] * phi[2]))              # (11)
+        smooth = math.tanh(xi_2 / p.epsilon)
+        u = (p.r_i / p.r_o) * (self.m_hat * u_bar - self.D_hat * smooth)           # (10)
+        self.saturated = p.saturation_aware and abs(u) > p.u_max
+        if self.saturated:
+            u = math.copysign(p.u_max, u)
+        dt = p.period
+        if abs(xi_2) > p.dead_zone:
+            self.theta_hat = [th[i] + dt * (p.k_theta * xi_2 * phi[i] - p.sigma_1 * th[i])
+                              for i in range(3)]                                    # (12)
+            if not self.saturated:
+                self.m_hat = self._project(
+                    self.m_hat + dt * (-p.k_m * xi_2 * u_bar - p.sigma_2 * self.m_hat))  # (13)
+                self.D_hat = self._project_d(
+                    self.D_hat + dt * (p.k_D * xi_2 * smooth - p.sigma_3 * self.D_hat))  # (14)
+        self._last = {'xi_1': xi_1, 'xi_2': xi_2, 'u_bar': u_bar}
+        return u
+
+    def diagnostics(self) -> dict[str, float]:
+        th = self.theta_hat
+        return {'theta_hat_1': th[0], 'theta_hat_2': th[1], 'theta_hat_3': th[2],
+                'm_hat': self.m_hat, 'D_hat': self.D_hat, **self._last}

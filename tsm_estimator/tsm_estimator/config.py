@@ -1,0 +1,31 @@
+"""Estimator selection: one parameter group for the node, the simulator and the tools."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tsm_estimator.velocity_estimator import (
+    EulerDifferentiator, EulerParams, LowPassDifferentiator, LowPassParams,
+    TilliMontanariEstimator, TilliParams, VelocityEstimator)
+from tsm_msgs_py.params import ParamGroup, spec
+
+
+@dataclass(frozen=True)
+class EstimatorConfig(ParamGroup):
+    kind: str = spec('tilli', choices=('tilli', 'euler', 'lowpass'), doc='velocity estimator')
+    tilli: TilliParams = field(default_factory=TilliParams)
+    euler: EulerParams = field(default_factory=EulerParams)
+    lowpass: LowPassParams = field(default_factory=LowPassParams)
+
+    @property
+    def period(self) -> float:
+        return getattr(self, self.kind).period
+
+
+def make_estimator(config: EstimatorConfig) -> VelocityEstimator:
+    """A fresh estimator of the configured kind."""
+    if config.kind == 'tilli':
+        return TilliMontanariEstimator(config.tilli)
+    if config.kind == 'euler':
+        return EulerDifferentiator(config.euler)
+    return LowPassDifferentiator(config.lowpass)

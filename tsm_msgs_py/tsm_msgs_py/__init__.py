@@ -1,0 +1,1 @@
+"""Topic contract and parameter specs of the TSM control stack."""

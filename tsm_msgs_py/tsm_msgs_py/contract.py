@@ -1,0 +1,141 @@
+"""The topic contract of the TSM node graph (DESIGN.md §5): names, types, QoS, layouts.
+
+Every node, tool and test takes topic names, message layouts and converters from here.
+Message classes are imported lazily so the cores can import this module without a ROS
+installation.
+
+Layouts (all ``sensor_msgs/JointState``; ``header.stamp`` = sim time t_k of the sample):
+
+=================== ========================= =====================================================
+topic               names                     fields
+=================== ========================= =====================================================
+/tsm/encoders       actuator, joint           position: quantized readings [rad]
+/tsm/loadcells      tendon_1, tendon_2        effort: tensions T_1, T_2 [N]
+/tsm/truth          joint, actuator           position, velocity at t_k; effort: distal torque T_o
+                                              at t_k (joint) and the applied, saturated torque u
+                                              over the period that ended at t_k (actuator) [N·m]
+/tsm/estimate       actuator, joint           position: the encoder reading the estimate belongs
+                                              to [rad]; velocity: estimated velocity [rad/s];
+                                              effort: estimated acceleration [rad/s²]
+/tsm/reference      joint                     position y_r, velocity ẏ_r; effort: ÿ_r [rad/s²]
+/tsm/command        actuator                  effort: commanded torque u_k [N·m]
+/tsm/controller/state  diagnostic names       position: values (adaptive estimates, ξ_1, ξ_2, ...)
+/tsm/plant/state    friction-state names      position: ζ, F, T_e, T_d, s_c, saturations, faults
+=================== ========================= =====================================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+CLOCK = '/clock'
+ENCODERS = '/tsm/encoders'
+LOADCELLS = '/tsm/loadcells'
+TRUTH = '/tsm/truth'
+ESTIMATE = '/tsm/estimate'
+REFERENCE = '/tsm/reference'
+COMMAND = '/tsm/command'
+CONTROLLER_STATE = '/tsm/controller/state'
+PLANT_STATE = '/tsm/plant/state'
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+
+ENCODER_NAMES = ('actuator', 'joint')
+LOADCELL_NAMES = ('tendon_1', 'tendon_2')
+TRUTH_NAMES = ('joint', 'actuator')
+ESTIMATE_NAMES = ('actuator', 'joint')
+REFERENCE_NAMES = ('joint',)
+COMMAND_NAMES = ('actuator',)
+PLANT_STATE_NAMES = ('zeta', 'friction', 'environment_torque', 'disturbance_torque', 'scale',
+                     'saturations', 'faults')
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str
+    description: str
+
+
+TOPICS: tuple[Topic, ...] = (
+    Topic(CLOCK, CLOCK_TYPE, 'sim time t_k, published by the plant in lockstep mode'),
+    Topic(ENCODERS, JOINT_STATE, 'quantized encoder readings [rad]'),
+    Topic(LOADCELLS, JOINT_STATE, 'tendon tensions [N]'),
+    Topic(TRUTH, JOINT_STATE, 'ground truth, for analysis only'),
+    Topic(ESTIMATE, JOINT_STATE, 'estimated velocity and acceleration of each channel'),
+    Topic(REFERENCE, JOINT_STATE, 'reference y_r, its velocity and acceleration'),
+    Topic(COMMAND, JOINT_STATE, 'commanded actuator torque u_k [N·m]'),
+    Topic(CONTROLLER_STATE, JOINT_STATE, 'controller internals (adaptive estimates)'),
+    Topic(PLANT_STATE, JOINT_STATE, 'plant internals (friction state, fault counters)'),
+)
+SAMPLE_TOPICS = tuple(t.name for t in TOPICS)  # one message per sample on each, in lockstep
+
+# QoS: reliable, volatile, keep-last. Depth 100 (1 s at 100 Hz) so a slow reader never
+# loses a sample in lockstep, where the writer waits for the loop to close anyway.
+QOS_DEPTH = 100
+
+
+def qos_profile() -> Any:
+    """The one QoS profile of every contract topic (needs rclpy)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def message_class(type_name: str) -> Any:
+    """The rclpy message class of a contract type name."""
+    if type_name == JOINT_STATE:
+        from sensor_msgs.msg import JointState
+        return JointState
+    if type_name == CLOCK_TYPE:
+        from rosgraph_msgs.msg import Clock
+        return Clock
+    raise KeyError(f'not a contract type: {type_name}')
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def sample_ns(k: int, period: float) -> int:
+    """Sim time of sample k in integer nanoseconds (exact: no float accumulation)."""
+    return k * int(round(period * 1e9))
+
+
+def joint_state(stamp_ns: int, names: Sequence[str], *, position: Sequence[float] = (),
+                velocity: Sequence[float] = (), effort: Sequence[float] = ()) -> Any:
+    """A stamped JointState with the given layout."""
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.name = list(names)
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    msg.effort = [float(v) for v in effort]
+    return msg
+
+
+def clock(stamp_ns: int) -> Any:
+    from rosgraph_msgs.msg import Clock
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
+    return msg
+
+
+class ContractError(ValueError):
+    """A message that does not follow the contract."""
+
+
+def fields(msg: Any, names: Sequence[str], field: str) -> tuple[float, ...]:
+    """Values of ``field`` in contract order; refuses wrong names, lengths and non-finite values."""
+    if tuple(msg.name) != tuple(names):
+        raise ContractError(f'joint names {list(msg.name)} are not {list(names)}')
+    values = tuple(getattr(msg, field))
+    if len(values) != len(names):
+        raise ContractError(f'{field} has {len(values)} values, expected {len(names)}')
+    if not all(math.isfinite(v) for v in values):
+        raise ContractError(f'{field} holds a non-finite value: {list(values)}')
+    return values

@@ -1,0 +1,61 @@
+"""Sheath configuration: the capstan-law scale of the friction terms.
+
+    s_c(t) = (1 − e^(−μ·Θ(t))) / (1 − e^(−μ·Θ_0))
+
+``fixed`` keeps Θ ≡ Θ_0. ``varied`` lets Θ wander smoothly inside [Θ_min, Θ_max]
+as a seeded sum of slow sinusoids, standing in for a surgeon moving the endoscope;
+it is a closed-form function of time, so it is exact at every integration sub-step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tsm_msgs_py.params import ParameterError, ParamGroup, spec
+
+
+@dataclass(frozen=True)
+class ConfigurationParams(ParamGroup):
+    mode: str = spec('fixed', choices=('fixed', 'varied'), doc='sheath configuration: fixed or varied')
+    mu: float = spec(0.1, low=0.0, low_open=True, doc='tendon-sheath friction coefficient (capstan law)')
+    theta_0: float = spec(math.pi, low=0.0, low_open=True, doc='nominal accumulated bend angle [rad]')
+    theta_min: float = spec(math.pi / 2, low=0.0, low_open=True, doc='smallest bend angle when varied [rad]')
+    theta_max: float = spec(3 * math.pi / 2, low=0.0, low_open=True, doc='largest bend angle when varied [rad]')
+    f_max: float = spec(0.2, low=0.0, low_open=True, high=5.0, doc='highest wander frequency when varied [Hz]')
+    components: int = spec(4, low=1, high=32, doc='sinusoids in the varied bend-angle path')
+
+    def check(self) -> None:
+        if self.theta_min >= self.theta_max:
+            raise ParameterError(
+                f'parameter theta_min = {self.theta_min!r} is invalid: must be < theta_max ({self.theta_max!r})')
+
+
+class SheathConfiguration:
+    """s_c(t) for a fixed or a seeded, smoothly varied bend angle."""
+
+    def __init__(self, params: ConfigurationParams, *, rng: np.random.Generator) -> None:
+        self.params = params
+        self._norm = 1.0 - math.exp(-params.mu * params.theta_0)
+        k = params.components
+        # Draw regardless of mode so one seed gives the same noise streams in both modes.
+        self._freq = rng.uniform(0.2, 1.0, k) * params.f_max
+        self._phase = rng.uniform(0.0, 2 * math.pi, k)
+        amp = rng.uniform(0.5, 1.0, k)
+        self._tones = tuple(zip((2 * math.pi * self._freq).tolist(), self._phase.tolist(),
+                                (amp / amp.sum()).tolist()))
+
+    def theta(self, t: float) -> float:
+        p = self.params
+        if p.mode == 'fixed':
+            return p.theta_0
+        w = sum(a * math.sin(om * t + ph) for om, ph, a in self._tones)
+        mid, half = 0.5 * (p.theta_max + p.theta_min), 0.5 * (p.theta_max - p.theta_min)
+        return mid + half * w
+
+    def scale(self, t: float) -> float:
+        if self.params.mode == 'fixed':
+            return 1.0
+        return (1.0 - math.exp(-self.params.mu * self.theta(t))) / self._norm

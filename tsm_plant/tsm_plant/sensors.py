@@ -1,0 +1,67 @@
+"""What a real rig measures: quantized incremental encoders and tendon loadcells."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tsm_msgs_py.params import ParamGroup, spec
+
+
+@dataclass(frozen=True)
+class SensorParams(ParamGroup):
+    cpr: int = spec(3600, low=1, doc='encoder cycles per revolution (both encoders)')
+    quadrature: int = spec(4, low=1, high=4, doc='edges counted per cycle (x4 quadrature)')
+    pretension: float = spec(5.0, low=0.0, doc='tendon pretension T_pre [N]')
+    loadcell_noise: float = spec(0.01, low=0.0, doc='loadcell noise standard deviation [N]')
+    random_phase: bool = spec(True, doc='seeded sub-count phase of each encoder grating at start')
+
+
+def encoder_resolution(params: SensorParams) -> float:
+    """One count, Δx = 2π/(quadrature·cpr) [rad]; π/7200 for 3600 cpr ×4."""
+    return 2.0 * math.pi / (params.quadrature * params.cpr)
+
+
+class Encoder:
+    """Incremental encoder zeroed at start: count = floor((angle + φ_0)/Δx) − floor(φ_0/Δx).
+
+    φ_0 ∈ [0, Δx) is where the grating sits under the read head at power-up: seeded
+    (``random_phase``) or 0. It moves the count edges, never the count size Δx.
+    """
+
+    def __init__(self, params: SensorParams, *, rng: np.random.Generator | None = None) -> None:
+        self.resolution = encoder_resolution(params)
+        use_phase = params.random_phase and rng is not None
+        self.phase = float(rng.uniform(0.0, self.resolution)) if use_phase else 0.0
+        self._zero = math.floor(self.phase / self.resolution)
+
+    def count(self, angle: float) -> int:
+        return math.floor((angle + self.phase) / self.resolution) - self._zero
+
+    def read(self, angle: float) -> float:
+        return self.count(angle) * self.resolution
+
+
+class Loadcells:
+    """Proximal tendon tensions T_1, T_2 with u = (T_2 − T_1)·r_i, plus Gaussian noise."""
+
+    def __init__(self, params: SensorParams, *, r_i: float, rng: np.random.Generator) -> None:
+        self.params = params
+        self.r_i = r_i
+        self._rng = rng
+
+    def read(self, torque: float) -> tuple[float, float]:
+        half = torque / (2.0 * self.r_i)
+        t1 = self.params.pretension - half
+        t2 = self.params.pretension + half
+        if self.params.loadcell_noise > 0.0:
+            n1, n2 = self._rng.normal(0.0, self.params.loadcell_noise, 2)
+            t1, t2 = t1 + n1, t2 + n2
+        return float(t1), float(t2)
+
+
+def torque_from_tensions(t1: float, t2: float, *, r_i: float) -> float:
+    """Proximal torque u = (T_2 − T_1)·r_i."""
+    return (t2 - t1) * r_i

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'tsm_tools'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    package_data={'tsm_tools': ['scenarios/*.yaml', 'limits/*.yaml']},
+    install_requires=['setuptools', 'pyyaml', 'numpy'],
+    zip_safe=True,
+    maintainer='TSM control stack maintainers',
+    maintainer_email='maintainers@tsm-control.org',
+    description='Scenarios, offline simulator, launcher, recorder and bag analysis for the TSM stack.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'tsm-sim = tsm_tools.sim_cli:main'
+        ],
+    },
+)

@@ -1,0 +1,131 @@
+"""Scenarios: ROS 2 parameter files, one section per node, shared by the graph and tsm-sim.
+
+A scenario file is a plain ROS 2 parameter YAML file. The sections ``tsm_plant``,
+``tsm_estimator`` and ``tsm_controller`` hold node parameters (only what differs from
+the defaults); ``tsm_sim`` holds what only the offline simulator and the tools read:
+``feedback`` (``sensors``: encoders → estimator → controller; ``truth``: the controller
+reads the true states, as in the paper's simulations), ``duration`` and the paper's MSE.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from tsm_controller.config import ControllerConfig
+from tsm_estimator.config import EstimatorConfig
+from tsm_msgs_py.params import ParameterError, ParamGroup, build, spec
+from tsm_plant.plant import PlantParams
+
+NODES = {'tsm_plant': PlantParams, 'tsm_estimator': EstimatorConfig, 'tsm_controller': ControllerConfig}
+
+
+class ScenarioError(ValueError):
+    """A scenario name or file that cannot be used."""
+
+
+@dataclass(frozen=True)
+class SimParams(ParamGroup):
+    feedback: str = spec('sensors', choices=('sensors', 'truth'), doc='what the controller reads')
+    duration: float = spec(20.0, low=0.0, low_open=True, doc='default run length [s]')
+    paper_mse: float = spec(0.0, low=0.0, doc="the paper's MSE for this case [rad²] (0: none)")
+    description: str = spec('', doc='one line about the scenario')
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    plant: PlantParams = field(default_factory=PlantParams)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    sim: SimParams = field(default_factory=SimParams)
+    node_parameters: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def with_seed(self, seed: int) -> 'Scenario':
+        params = {k: dict(v) for k, v in self.node_parameters.items()}
+        params.setdefault('tsm_plant', {})['seed'] = seed
+        return dataclasses.replace(self, plant=dataclasses.replace(self.plant, seed=seed),
+                                   node_parameters=params)
+
+
+def scenario_dir() -> Path:
+    return Path(__file__).resolve().parent / 'scenarios'
+
+
+def available() -> list[str]:
+    return sorted(p.stem for p in scenario_dir().glob('*.yaml'))
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f'cannot read {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f'{path} is not valid YAML: {str(exc).splitlines()[0]}') from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ScenarioError(f'{path} is not a ROS 2 parameter file (top level must be a mapping)')
+    out: dict[str, Any] = {}
+    for node, section in data.items():
+        if not isinstance(section, dict) or not isinstance(section.get('ros__parameters', {}), dict):
+            raise ScenarioError(f'{path}: section {node!r} must hold a ros__parameters mapping')
+        out[str(node).lstrip('/')] = section.get('ros__parameters') or {}
+    return out
+
+
+def merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """Deep-merge two parameter trees; ``override`` wins."""
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
+    """Load a scenario by name (``experiment``) or by file path, with an optional override file."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = scenario_dir() / f'{name_or_path}.yaml'
+        if not path.is_file():
+            raise ScenarioError(
+                f"unknown scenario {name_or_path!r}: choose one of {', '.join(available())}")
+    elif not path.is_file():
+        raise ScenarioError(f'scenario file {path} does not exist')
+    sections = _read_yaml(path)
+    if overrides is not None:
+        if not overrides.is_file():
+            raise ScenarioError(f'parameter file {overrides} does not exist')
+        sections = merge(sections, _read_yaml(overrides))
+    unknown = sorted(set(sections) - set(NODES) - {'tsm_sim'})
+    if unknown:
+        raise ScenarioError(f'{path}: unknown node section {unknown[0]!r}')
+    try:
+        built = {node: build(cls, sections.get(node, {}), prefix=f'{node}.')
+                 for node, cls in NODES.items()}
+        sim = build(SimParams, sections.get('tsm_sim', {}), prefix='tsm_sim.')
+    except ParameterError as exc:
+        raise ScenarioError(f'{path.name}: {exc}') from None
+    scenario = Scenario(name=path.stem, plant=built['tsm_plant'], estimator=built['tsm_estimator'],
+                        controller=built['tsm_controller'], sim=sim,
+                        node_parameters={n: sections.get(n, {}) for n in NODES})
+    _check_periods(scenario)
+    return scenario
+
+
+def _check_periods(s: Scenario) -> None:
+    periods = {'tsm_plant.period': s.plant.period,
+               f'tsm_controller.{s.controller.kind}.period': s.controller.period}
+    if s.sim.feedback == 'sensors':
+        periods[f'tsm_estimator.{s.estimator.kind}.period'] = s.estimator.period
+    if len(set(periods.values())) > 1:
+        listed = ', '.join(f'{k} = {v:g}' for k, v in periods.items())
+        raise ScenarioError(f'scenario {s.name}: periods must be equal ({listed})')

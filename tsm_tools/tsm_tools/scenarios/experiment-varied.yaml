@@ -1,0 +1,29 @@
+# The paper's experiment (§V), varied sheath configuration (seeded bend-angle path): 100 Hz, quantized encoders,
+# Tilli-Montanari estimator at the paper's values, no external disturbance.
+# The paper's §IV gains, plus the robust-adaptive settings that keep the 100 Hz loop
+# stable (README, "Why the paper's gains go unstable at 100 Hz").
+tsm_plant:
+  ros__parameters:
+    environment:
+      A_d: 0.0
+    configuration:
+      mode: varied
+tsm_estimator:
+  ros__parameters:
+    kind: tilli
+tsm_controller:
+  ros__parameters:
+    kind: adaptive_backstepping
+    adaptive_backstepping:
+      projection: true
+      m_min: 0.01
+      m_max: 0.08
+      D_max: 0.5
+      epsilon: 0.5
+      saturation_aware: true
+tsm_sim:
+  ros__parameters:
+    feedback: sensors
+    duration: 20.0
+    paper_mse: 2.7876e-4
+    description: "paper §V, varied configuration: adaptive backstepping at 100 Hz on encoders"

@@ -1,0 +1,23 @@
+# The paper's "without any compensation" experiment (§V, Fig. 7): a PID on the joint
+# encoder through the same 100 Hz sensor chain, no friction or environment model.
+# Moderate hand-tuned gains; a high-gain PID does much better on this plant (README).
+tsm_plant:
+  ros__parameters:
+    environment:
+      A_d: 0.0
+tsm_estimator:
+  ros__parameters:
+    kind: tilli
+tsm_controller:
+  ros__parameters:
+    kind: pid
+    pid:
+      kp: 2.0
+      ki: 2.0
+      kd: 0.05
+tsm_sim:
+  ros__parameters:
+    feedback: sensors
+    duration: 20.0
+    paper_mse: 2.2e-3
+    description: "paper §V, no compensation: PID on the joint encoder at 100 Hz"

@@ -1,0 +1,74 @@
+"""tsm-sim: run a scenario without ROS and print its tracking MSE."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from tsm_msgs_py.params import ParameterError
+from tsm_plant.plant import PlantFault
+from tsm_tools.cli import CliError, run
+from tsm_tools.scenarios import ScenarioError, available, load
+from tsm_tools.simulator import SimResult, simulate
+
+PROG = 'tsm-sim'
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument('--scenario', required=True,
+                   help=f"scenario name ({', '.join(available())}) or a scenario YAML file")
+    p.add_argument('--params', type=Path, help='ROS 2 parameter YAML file overriding the scenario')
+    p.add_argument('--duration', type=float, help='simulated time [s] (default: the scenario\'s)')
+    p.add_argument('--seed', type=int, help='seed of sensor noise, encoder phase and configuration path')
+    p.add_argument('--json', action='store_true', help='print one JSON object instead of text')
+    p.add_argument('--csv', type=Path, help='write the time series to this CSV file')
+    return p
+
+
+def write_csv(result: SimResult, path: Path) -> None:
+    cols = {**result.data, **result.diagnostics}
+    try:
+        with path.open('w', newline='') as fh:
+            w = csv.writer(fh)
+            w.writerow(cols)
+            w.writerows(zip(*(v.tolist() for v in cols.values())))
+    except OSError as exc:
+        raise CliError(f'cannot write {path}: {exc.strerror}') from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+
+    def body() -> int:
+        if args.duration is not None and not args.duration > 0:
+            raise CliError(f'--duration must be > 0 (got {args.duration})')
+        scenario = load(args.scenario, overrides=args.params)
+        if args.seed is not None:
+            if args.seed < 0:
+                raise CliError(f'--seed must be >= 0 (got {args.seed})')
+            scenario = scenario.with_seed(args.seed)
+        result = simulate(scenario, duration=args.duration)
+        if args.csv:
+            write_csv(result, args.csv)
+        summary = {**result.summary(), 'paper_mse': scenario.sim.paper_mse or None}
+        if args.json:
+            print(json.dumps(summary))
+            return 0
+        print(f"scenario {result.scenario}: {scenario.sim.description}")
+        print(f"  {result.duration_s:g} s, {summary['samples']} samples, seed {result.seed}, "
+              f"{result.saturations} saturated commands")
+        print(f'  MSE joint encoder vs reference: {result.mse_encoder:.4e} rad²')
+        print(f'  MSE true joint vs reference:    {result.mse_truth:.4e} rad²')
+        if scenario.sim.paper_mse:
+            print(f'  paper:                          {scenario.sim.paper_mse:.4e} rad²')
+        return 0
+
+    return run(PROG, body, ScenarioError, ParameterError, PlantFault)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
