@@ -18,7 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'tsm-controller = tsm_controller.controller_node:main',
+            'controller_node = tsm_controller.controller_node:main',
         ],
     },
 )

@@ -18,7 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'tsm-estimator = tsm_estimator.estimator_node:main',
+            'estimator_node = tsm_estimator.estimator_node:main',
         ],
     },
 )

@@ -18,7 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'tsm-plant = tsm_plant.plant_node:main',
+            'plant_node = tsm_plant.plant_node:main',
         ],
     },
 )

@@ -19,7 +19,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'tsm-sim = tsm_tools.sim_cli:main'
+            'tsm-sim = tsm_tools.sim_cli:main',
+            'tsm-launch = tsm_tools.launch:main',
+            'tsm-recorder = tsm_tools.recorder_node:main',
+            'recorder_node = tsm_tools.recorder_node:main',
         ],
     },
 )

@@ -20,7 +20,7 @@ topic               names                     fields
 /tsm/reference      joint                     position y_r, velocity ẏ_r; effort: ÿ_r [rad/s²]
 /tsm/command        actuator                  effort: commanded torque u_k [N·m]
 /tsm/controller/state  diagnostic names       position: values (adaptive estimates, ξ_1, ξ_2, ...)
-/tsm/plant/state    friction-state names      position: ζ, F, T_e, T_d, s_c, saturations, faults
+/tsm/plant/state    PLANT_STATE_NAMES         position: ζ, F, T_e, T_d, s_c and the plant's counters
 =================== ========================= =====================================================
 """
 
@@ -50,7 +50,7 @@ ESTIMATE_NAMES = ('actuator', 'joint')
 REFERENCE_NAMES = ('joint',)
 COMMAND_NAMES = ('actuator',)
 PLANT_STATE_NAMES = ('zeta', 'friction', 'environment_torque', 'disturbance_torque', 'scale',
-                     'saturations', 'faults')
+                     'saturations', 'faults', 'late_commands', 'rejected_commands', 'latency_ms')
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,35 @@ TOPICS: tuple[Topic, ...] = (
     Topic(PLANT_STATE, JOINT_STATE, 'plant internals (friction state, fault counters)'),
 )
 SAMPLE_TOPICS = tuple(t.name for t in TOPICS)  # one message per sample on each, in lockstep
+
+# Who publishes and who subscribes what: a node is ready when each of its publishers
+# reaches every peer that subscribes to it and each subscription sees its publisher.
+PLANT, ESTIMATOR, CONTROLLER, RECORDER = 'plant', 'estimator', 'controller', 'recorder'
+ROLES = (PLANT, ESTIMATOR, CONTROLLER, RECORDER)
+NODE_NAMES = {PLANT: 'tsm_plant', ESTIMATOR: 'tsm_estimator', CONTROLLER: 'tsm_controller',
+              RECORDER: 'tsm_recorder'}
+PUBLISHES = {
+    PLANT: (CLOCK, ENCODERS, LOADCELLS, TRUTH, PLANT_STATE),
+    ESTIMATOR: (ESTIMATE,),
+    CONTROLLER: (COMMAND, REFERENCE, CONTROLLER_STATE),
+    RECORDER: (),
+}
+SUBSCRIBES = {
+    PLANT: (COMMAND,),
+    ESTIMATOR: (ENCODERS,),
+    CONTROLLER: (ESTIMATE,),
+    RECORDER: SAMPLE_TOPICS,
+}
+READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
+
+
+def subscribers_of(topic: str, peers: Sequence[str]) -> int:
+    return sum(1 for role in peers if topic in SUBSCRIBES[role])
+
+
+def publishers_of(topic: str, peers: Sequence[str]) -> int:
+    return sum(1 for role in peers if topic in PUBLISHES[role])
+
 
 # QoS: reliable, volatile, keep-last. Depth 100 (1 s at 100 Hz) so a slow reader never
 # loses a sample in lockstep, where the writer waits for the loop to close anyway.

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tsm_msgs_py.contract import sample_ns
 from tsm_msgs_py.params import ParamGroup, spec
 from tsm_plant.configuration import ConfigurationParams, SheathConfiguration
 from tsm_plant.friction import FrictionParams
@@ -110,7 +111,8 @@ class TsmPlant:
 
     @property
     def t(self) -> float:
-        return self.step_index * self.params.period
+        """Sim time t_k of the current sample, from integer nanoseconds (as the stamps are)."""
+        return sample_ns(self.step_index, self.params.period) / 1e9
 
     @property
     def state(self) -> tuple[float, float, float]:

@@ -1,0 +1,208 @@
+"""What every TSM node shares: parameters declared from the specs, the ready handshake, main().
+
+Needs rclpy (the cores never import this module).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from typing import Any, Callable, Sequence, TypeVar
+
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from tsm_msgs_py import contract
+from tsm_msgs_py.params import (
+    ParameterError, build, check_value, describe_field, iter_specs, to_flat)
+
+G = TypeVar('G')
+
+
+def _descriptor(name: str, f: dataclasses.Field) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, description=f"{f.metadata['doc']} (valid: {describe_field(f)})",
+                            dynamic_typing=True)
+    rng = f.metadata['range']
+    if isinstance(f.default, bool) or isinstance(f.default, str):
+        return d
+    lo = -math.inf if rng.low is None else rng.low
+    hi = math.inf if rng.high is None else rng.high
+    if isinstance(f.default, int):
+        big = 2**62
+        d.integer_range = [IntegerRange(from_value=int(max(lo, -big)), to_value=int(min(hi, big)), step=1)]
+    else:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    return d
+
+
+class ParameterGroup:
+    """A spec'd parameter group declared on a node, validated at start and on every change.
+
+    A change through ``set_parameters`` is checked by the same ranges as start-up; a
+    rejected change leaves the node on its old values. Accepted changes are handed to
+    ``on_change`` as the rebuilt group.
+    """
+
+    def __init__(self, node: Node, cls: type[G], *, prefix: str = '',
+                 on_change: Callable[[G], None] | None = None) -> None:
+        self.node, self.cls, self.prefix = node, cls, prefix
+        self.specs = {prefix + name: (name, f) for name, f in iter_specs(cls)}
+        defaults = to_flat(cls())
+        values: dict[str, Any] = {}
+        overrides = getattr(node, '_parameter_overrides', {})
+        for full, (name, f) in self.specs.items():
+            try:
+                param = node.declare_parameter(full, defaults[name], _descriptor(full, f))
+                values[name] = param.value
+            except Exception:  # rclpy refuses an override outside the descriptor's range
+                raw = overrides[full].value if full in overrides else None
+                check_value(full, f, raw)
+                raise ParameterError(f'parameter {full} = {raw!r} is invalid: must be {describe_field(f)}')
+        self.value: G = build(cls, values, prefix=prefix)
+        self._on_change = on_change
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._applied)
+
+    def _merged(self, params: Sequence[Any]) -> G | None:
+        mine = [p for p in params if p.name in self.specs]
+        if not mine:
+            return None
+        values = to_flat(self.value)
+        for p in mine:
+            name, f = self.specs[p.name]
+            values[name] = check_value(p.name, f, p.value)
+        return build(self.cls, values, prefix=self.prefix)
+
+    def _validate(self, params: Sequence[Any]) -> SetParametersResult:
+        try:
+            self._merged(params)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _applied(self, params: Sequence[Any]) -> None:
+        new = self._merged(params)
+        if new is not None:
+            self.value = new
+            if self._on_change is not None:
+                self._on_change(new)
+
+
+@dataclasses.dataclass(frozen=True)
+class Peers:
+    roles: tuple[str, ...]
+
+    @classmethod
+    def parse(cls, names: Sequence[str], *, name: str = 'peers') -> 'Peers':
+        bad = [r for r in names if r not in contract.ROLES]
+        if bad:
+            raise ParameterError(f"parameter {name} = {list(names)!r} is invalid: "
+                                 f"must list roles among {', '.join(contract.ROLES)}")
+        return cls(tuple(names))
+
+
+def declare_peers(node: Node, default: Sequence[str]) -> Peers:
+    d = ParameterDescriptor(
+        name='peers', description='roles taking part in this run: ' + ', '.join(contract.ROLES),
+        read_only=True)
+    value = node.declare_parameter('peers', list(default), d).value
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise ParameterError(f'parameter peers = {value!r} is invalid: must be a list of role names')
+    return Peers.parse(value)
+
+
+class ReadyGate:
+    """Announce this node on /tsm/ready once its own publishers and subscriptions are wired.
+
+    Polls on a steady wall-clock timer (a sim-time timer would wait for /clock, which
+    only starts once everyone is ready). ``on_all_ready`` runs once every peer announced.
+    """
+
+    def __init__(self, node: Node, role: str, peers: Peers,
+                 on_all_ready: Callable[[], None] | None = None) -> None:
+        self.node, self.role, self.peers = node, role, peers
+        qos = QoSProfile(depth=len(contract.ROLES), reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._pub = node.create_publisher(String, contract.READY, qos)
+        self.heard: set[str] = set()
+        node.create_subscription(String, contract.READY, lambda m: self.heard.add(m.data), qos)
+        self.announced = False
+        self.publishers: dict[str, Any] = {}
+        self.subscriptions: dict[str, Any] = {}
+        self._on_all_ready = on_all_ready
+        from rclpy.clock import Clock, ClockType
+        self._timer = node.create_timer(0.02, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _tick(self) -> None:
+        if self.poll():
+            self._timer.cancel()
+            if self._on_all_ready is not None:
+                self._on_all_ready()
+        elif self.announced and self._on_all_ready is None:
+            self._timer.cancel()
+
+    def wired(self) -> bool:
+        roles = self.peers.roles
+        for topic, pub in self.publishers.items():
+            if pub.get_subscription_count() < contract.subscribers_of(topic, roles):
+                return False
+        for topic, sub in self.subscriptions.items():
+            if sub.get_publisher_count() < contract.publishers_of(topic, roles):
+                return False
+        return True
+
+    def poll(self) -> bool:
+        """Announce when wired; True once every peer has announced too."""
+        if not self.announced and self.wired():
+            self._pub.publish(String(data=self.role))
+            self.announced = True
+        return self.announced and self.heard >= set(self.peers.roles)
+
+
+def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None) -> int:
+    """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM."""
+    node = None
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # rcl refuses the command line or the parameter file
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f'{prog}: error: {first}', file=sys.stderr)
+        return 2
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+        return node.exit_code
+    except ParameterError as exc:
+        print(f'{prog}: error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+class TsmNode(Node):
+    """Base of the TSM nodes: ``done`` ends the spin loop, ``exit_code`` is the process's."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.done = False
+        self.exit_code = 0
+
+    def finish(self, code: int = 0) -> None:
+        self.done, self.exit_code = True, code
+
+    def close(self) -> None:
+        """Release what the node holds (files, devices); called once on every exit path."""

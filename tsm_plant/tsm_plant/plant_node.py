@@ -1,0 +1,149 @@
+"""The plant node: simulated TSM rig on the topic contract, lockstep or realtime.
+
+lockstep (default): the plant owns time. Sample k: publish /clock = t_k, then encoders,
+loadcells, truth and plant state stamped t_k; wait for the command stamped t_k;
+integrate one period; repeat. realtime: a steady wall-clock timer at the period; each
+tick applies the newest command, counts late or missing ones, integrates, publishes.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+
+from sensor_msgs.msg import JointState
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py.node_support import ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for
+from tsm_msgs_py.params import ParamGroup, spec
+from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
+
+
+@dataclass(frozen=True)
+class PlantRunParams(ParamGroup):
+    mode: str = spec('lockstep', choices=('lockstep', 'realtime'), doc='time mode')
+    duration: float = spec(0.0, low=0.0, doc='run length [s] (0: until stopped)')
+    progress_every: int = spec(100, low=0, doc='print a progress line every N samples (0: never)')
+
+
+class PlantNode(TsmNode):
+    def __init__(self) -> None:
+        super().__init__(c.NODE_NAMES[c.PLANT])
+        self.params = ParameterGroup(self, PlantParams).value
+        self.run = ParameterGroup(self, PlantRunParams).value
+        peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER])
+        self.plant = TsmPlant(self.params)
+        self.period_ns = c.sample_ns(1, self.params.period)
+        self.samples = int(round(self.run.duration / self.params.period)) if self.run.duration else 0
+        qos = c.qos_profile()
+        self.pubs = {t: self.create_publisher(c.message_class(ty), t, qos) for t, ty in (
+            (c.CLOCK, c.CLOCK_TYPE), (c.ENCODERS, c.JOINT_STATE), (c.LOADCELLS, c.JOINT_STATE),
+            (c.TRUTH, c.JOINT_STATE), (c.PLANT_STATE, c.JOINT_STATE))}
+        self.sub = self.create_subscription(JointState, c.COMMAND, self.on_command, qos)
+        self.gate = ReadyGate(self, c.PLANT, peers, on_all_ready=self.start)
+        self.gate.publishers.update(self.pubs)
+        self.gate.subscriptions[c.COMMAND] = self.sub
+        self.lockstep = self.run.mode == 'lockstep'
+        self.waiting_ns: int | None = None
+        self.started = False
+        self.command = 0.0
+        self.command_ns = -1
+        self.late = self.stale = self.faults = 0
+        self.latencies: list[float] = []
+        self.sent_at = 0.0
+        self.t0 = 0.0
+
+    # -- start-up -------------------------------------------------------------------
+    def start(self) -> None:
+        self.started = True
+        self.t0 = time.monotonic()
+        self.get_logger().info(f'peers ready, starting {self.run.mode} run')
+        if self.lockstep:
+            self.publish_sample()
+        else:
+            from rclpy.clock import Clock, ClockType
+            self.publish_sample()
+            self.create_timer(self.params.period, self.tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # -- one sample -----------------------------------------------------------------
+    def publish_sample(self) -> None:
+        k = self.plant.step_index
+        ns = c.sample_ns(k, self.params.period)
+        if self.lockstep:
+            self.pubs[c.CLOCK].publish(c.clock(ns))
+        m, tr = self.plant.measure(), self.plant.truth()
+        self.pubs[c.ENCODERS].publish(c.joint_state(ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
+        self.pubs[c.LOADCELLS].publish(c.joint_state(ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
+        self.pubs[c.TRUTH].publish(c.joint_state(
+            ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
+            effort=(tr.distal_torque, tr.applied_torque)))
+        self.pubs[c.PLANT_STATE].publish(c.joint_state(ns, c.PLANT_STATE_NAMES, position=(
+            tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
+            self.plant.saturations, self.faults, self.late, self.stale,
+            self.latencies[-1] if self.latencies else 0.0)))
+        self.waiting_ns = ns
+        self.sent_at = time.monotonic()
+        every = self.run.progress_every
+        if every and k % every == 0:
+            print(f'progress {k} {self.samples} {time.monotonic() - self.t0:.3f}', flush=True)
+
+    def advance(self, u: float) -> None:
+        try:
+            self.plant.step(u)
+        except PlantFault as exc:
+            self.get_logger().error(f'plant fault: {exc}')
+            self.finish(3)
+            return
+        if self.samples and self.plant.step_index >= self.samples:
+            self.report()
+            self.finish(0)
+            return
+        self.publish_sample()
+
+    # -- commands ---------------------------------------------------------------------
+    def on_command(self, msg: JointState) -> None:
+        ns = c.stamp_to_ns(msg.header.stamp)
+        try:
+            (u,) = c.fields(msg, c.COMMAND_NAMES, 'effort')
+        except c.ContractError as exc:
+            self.get_logger().warning(f'command rejected: {exc}', once=True)
+            self.stale += 1
+            return
+        if not self.lockstep:
+            if ns == self.waiting_ns:
+                self.latencies.append((time.monotonic() - self.sent_at) * 1e3)
+            if ns > self.command_ns:
+                self.command, self.command_ns = u, ns
+            return
+        if ns != self.waiting_ns:
+            self.stale += 1
+            return
+        self.waiting_ns = None
+        self.advance(u)
+
+    def tick(self) -> None:
+        if self.done:
+            return
+        if self.command_ns != self.waiting_ns:
+            self.late += 1
+        self.advance(self.command)
+
+    def report(self) -> None:
+        import statistics
+        line = f'run finished: {self.plant.step_index} samples, {self.plant.saturations} saturated'
+        if not self.lockstep:
+            lat = sorted(self.latencies)
+            p = (lambda q: lat[min(len(lat) - 1, int(q * len(lat)))]) if lat else (lambda q: float('nan'))
+            line += (f', late commands {self.late}/{self.plant.step_index}'
+                     f', latency p50 {p(0.5):.2f} ms p99 {p(0.99):.2f} ms'
+                     f' (mean {statistics.fmean(lat) if lat else float("nan"):.2f} ms)')
+        print(line, flush=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    return main_for('tsm_plant', PlantNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

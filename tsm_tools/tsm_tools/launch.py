@@ -1,0 +1,374 @@
+"""tsm-launch: run the node graph (plant, estimator, controller, recorder) and report the MSE.
+
+Each node is its own process on a ROS domain of its own (a free ROS_DOMAIN_ID, localhost
+discovery), so two runs on one machine never cross-talk. Parameters come from the
+scenario file, then ``--params``, then the command line (seed, duration, mode).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import fcntl
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+import yaml
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py.params import ParameterError
+from tsm_tools.analysis import mse
+from tsm_tools.bag import BagError, tracking
+from tsm_tools.cli import CliError, fail
+from tsm_tools.scenarios import Scenario, ScenarioError, available, load, merge
+
+PROG = 'tsm-launch'
+MODULES = {c.PLANT: 'tsm_plant.plant_node', c.ESTIMATOR: 'tsm_estimator.estimator_node',
+           c.CONTROLLER: 'tsm_controller.controller_node', c.RECORDER: 'tsm_tools.recorder_node'}
+START_ORDER = (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT)
+DOMAIN_RANGE = range(1, 200)
+LOCK_DIR = Path(tempfile.gettempdir()) / 'tsm-launch-domains'
+
+
+class _NoAliases(yaml.SafeDumper):
+    """rcl's parameter-file parser refuses YAML aliases."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
+
+
+class Domain:
+    """A ROS_DOMAIN_ID held for this run through an advisory lock file."""
+
+    def __init__(self, requested: int | None = None) -> None:
+        LOCK_DIR.mkdir(exist_ok=True)
+        ids = [requested] if requested is not None else random.sample(DOMAIN_RANGE, len(DOMAIN_RANGE))
+        for i in ids:
+            fh = open(LOCK_DIR / f'{i}.lock', 'w')
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.id, self._fh = i, fh
+            return
+        raise CliError('no free ROS domain id (every one is held by another tsm-launch run)')
+
+    def release(self) -> None:
+        self._fh.close()
+
+
+@dataclass
+class NodeProcess:
+    role: str
+    proc: subprocess.Popen
+    log: Path
+    lines: collections.deque = field(default_factory=lambda: collections.deque(maxlen=200))
+
+    @property
+    def name(self) -> str:
+        return c.NODE_NAMES[self.role]
+
+    def tail(self, n: int = 12) -> str:
+        try:
+            text = self.log.read_text(errors='replace').splitlines()
+        except OSError:
+            return ''
+        return '\n'.join(f'    {line}' for line in text[-n:])
+
+
+@dataclass
+class RunResult:
+    bag: Path
+    scenario: str
+    seed: int
+    mode: str
+    duration_s: float
+    wall_s: float
+    mse_encoder: float
+    mse_truth: float
+    samples: int
+    plant_report: str
+
+    def summary(self) -> dict:
+        return {'bag': str(self.bag), 'scenario': self.scenario, 'seed': self.seed, 'mode': self.mode,
+                'duration_s': self.duration_s, 'samples': self.samples, 'wall_s': self.wall_s,
+                'real_time_factor': self.duration_s / self.wall_s if self.wall_s else None,
+                'mse_encoder': self.mse_encoder, 'mse_truth': self.mse_truth,
+                'plant_report': self.plant_report}
+
+
+class RunFailed(Exception):
+    """A node died or the run could not complete; the message names the node."""
+
+
+def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path,
+                    extra: dict) -> dict:
+    """The ROS 2 parameter file of the run, one section per node."""
+    lockstep = mode == 'lockstep'
+    samples = int(round(duration / scenario.plant.period))
+    peers = list(c.ROLES)
+    sections = {
+        'tsm_plant': merge(scenario.node_parameters.get('tsm_plant', {}),
+                           {'seed': scenario.plant.seed, 'mode': mode, 'duration': duration,
+                            'peers': peers}),
+        'tsm_estimator': merge(scenario.node_parameters.get('tsm_estimator', {}),
+                               {'peers': peers, 'use_sim_time': lockstep}),
+        'tsm_controller': merge(scenario.node_parameters.get('tsm_controller', {}),
+                                {'peers': peers, 'use_sim_time': lockstep}),
+        'tsm_recorder': {'bag': str(bag), 'expected_samples': samples, 'peers': peers,
+                         'metadata': json.dumps(extra)},
+    }
+    return {node: {'ros__parameters': values} for node, values in sections.items()}
+
+
+def child_env(domain: int, log_dir: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED='1',
+               RCUTILS_CONSOLE_OUTPUT_FORMAT='[{severity}] [{name}]: {message}')
+    env.pop('ROS_LOCALHOST_ONLY', None)
+    return env
+
+
+def _pump(stream: IO[str], sink: IO[str], on_line) -> None:
+    for line in stream:
+        sink.write(line)
+        sink.flush()
+        on_line(line)
+
+
+class Graph:
+    """The node processes of one run."""
+
+    def __init__(self, params_file: Path, work: Path, env: dict[str, str]) -> None:
+        self.nodes: dict[str, NodeProcess] = {}
+        self.progress = (0, 0, 0.0)
+        self.report = ''
+        for role in START_ORDER:
+            log = work / f'{c.NODE_NAMES[role]}.log'
+            proc = subprocess.Popen(
+                [sys.executable, '-m', MODULES[role], '--ros-args', '--params-file', str(params_file)],
+                cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                start_new_session=True)
+            node = NodeProcess(role, proc, log)
+            sink = log.open('w')
+            threading.Thread(target=_pump, args=(proc.stdout, sink, self._line_handler(node)),
+                             daemon=True).start()
+            self.nodes[role] = node
+
+    def _line_handler(self, node: NodeProcess):
+        def on_line(line: str) -> None:
+            if node.role == c.PLANT and line.startswith('progress '):
+                k, n, wall = line.split()[1:4]
+                self.progress = (int(k), int(n), float(wall))
+            elif node.role == c.PLANT and line.startswith('run finished'):
+                self.report = line.strip()
+        return on_line
+
+    def stop(self, roles=None, *, grace: float = 10.0) -> None:
+        """SIGINT, then SIGTERM, then SIGKILL, to every still-running node of ``roles``."""
+        todo = [self.nodes[r] for r in (roles or self.nodes) if self.nodes[r].proc.poll() is None]
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            for n in todo:
+                if n.proc.poll() is None:
+                    try:
+                        os.killpg(n.proc.pid, sig)
+                    except ProcessLookupError:
+                        pass
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(n.proc.poll() is None for n in todo):
+                time.sleep(0.02)
+            todo = [n for n in todo if n.proc.poll() is None]
+            if not todo:
+                return
+
+    def dead(self) -> NodeProcess | None:
+        """The first node that exited with an error, if any."""
+        for n in self.nodes.values():
+            code = n.proc.poll()
+            if code is not None and code != 0:
+                return n
+        return None
+
+
+def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
+              domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
+              keep_logs: Path | None = None) -> RunResult:
+    """Run the node graph once; raises :class:`RunFailed` naming the node that failed."""
+    bag = bag.resolve()
+    if bag.exists():
+        raise CliError(f'bag {bag} exists already; choose another --bag')
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    extra = {'scenario': scenario.name, 'seed': str(scenario.plant.seed), 'mode': mode,
+             'controller': scenario.controller.kind, 'estimator': scenario.estimator.kind,
+             'duration_s': repr(duration), 'parameters': json.dumps(scenario.node_parameters, sort_keys=True)}
+    import hashlib
+    extra['parameter_digest'] = hashlib.sha256(extra['parameters'].encode()).hexdigest()[:16]
+    domain = Domain(domain_id)
+    work = Path(tempfile.mkdtemp(prefix='tsm-run-'))
+    params_file = work / 'params.yaml'
+    params_file.write_text(yaml.dump(node_parameters(
+        scenario, mode=mode, duration=duration, bag=bag, extra=extra), Dumper=_NoAliases,
+        sort_keys=False))
+    graph = Graph(params_file, work, child_env(domain.id, work / 'ros-logs'))
+    bar = _Progress(enabled=progress, duration=duration)
+    t_start = time.monotonic()
+    failed: NodeProcess | None = None
+    interrupted = None
+    try:
+        plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
+        while True:
+            bad = graph.dead()
+            if bad is not None:
+                failed = bad
+                break
+            if plant.proc.poll() == 0 and recorder.proc.poll() == 0:
+                break
+            if plant.proc.poll() == 0 and recorder.proc.poll() is None:
+                # The plant is done; give the recorder a moment to take the last messages.
+                deadline = time.monotonic() + 10.0
+                while recorder.proc.poll() is None and time.monotonic() < deadline:
+                    time.sleep(0.02)
+                if recorder.proc.poll() is None:
+                    graph.stop([c.RECORDER])
+                    raise RunFailed('tsm_recorder did not receive every sample within 10 s of the '
+                                    f'end; the bag was finalized with what arrived\n{recorder.tail()}')
+                continue
+            for role in (c.ESTIMATOR, c.CONTROLLER, c.RECORDER):
+                if graph.nodes[role].proc.poll() == 0 and plant.proc.poll() is None:
+                    failed = graph.nodes[role]
+                    break
+            if failed:
+                break
+            k, n, wall = graph.progress
+            if k == 0 and time.monotonic() - t_start > start_timeout:
+                raise RunFailed(f'the graph did not start within {start_timeout:g} s '
+                                f'(nodes never all ready)\n{plant.tail()}')
+            bar.update(k * scenario.plant.period, wall)
+            time.sleep(0.05)
+    except KeyboardInterrupt:
+        interrupted = 'interrupted'
+    finally:
+        bar.close()
+        # Stop the producers first, then the recorder, so the bag is finalized last.
+        graph.stop([c.PLANT, c.ESTIMATOR, c.CONTROLLER])
+        graph.stop([c.RECORDER])
+        domain.release()
+        if keep_logs is not None:
+            keep_logs.mkdir(parents=True, exist_ok=True)
+            for n in graph.nodes.values():
+                (keep_logs / n.log.name).write_text(n.log.read_text(errors='replace'))
+    wall = time.monotonic() - t_start
+    if failed is not None:
+        code = failed.proc.returncode
+        how = f'exited with code {code}' if code >= 0 else f'was killed by signal {-code}'
+        raise RunFailed(f'node {failed.name} {how}; the other nodes were stopped and the bag '
+                        f'{bag} finalized\n  last lines of {failed.name}:\n{failed.tail()}')
+    if interrupted:
+        raise KeyboardInterrupt
+    data = tracking(bag)
+    return RunResult(bag=bag, scenario=scenario.name, seed=scenario.plant.seed, mode=mode,
+                     duration_s=duration, wall_s=wall, mse_encoder=mse(data['y_enc'], data['y_r']),
+                     mse_truth=mse(data['y'], data['y_r']), samples=int(data['t'].size),
+                     plant_report=graph.report)
+
+
+class _Progress:
+    """Sim time and real-time factor while the graph runs (tqdm on a terminal)."""
+
+    def __init__(self, *, enabled: bool, duration: float) -> None:
+        self.bar = None
+        if enabled and sys.stderr.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=round(duration, 2), unit='s sim', file=sys.stderr,
+                            bar_format='{l_bar}{bar}| {n:.2f}/{total:.2f} s sim {postfix}')
+
+    def update(self, sim_t: float, wall: float) -> None:
+        if self.bar is not None:
+            self.bar.n = round(sim_t, 2)
+            self.bar.set_postfix_str(f'{sim_t / wall:.1f}x real time' if wall > 0 else '')
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def default_bag(scenario: str, seed: int) -> Path:
+    return Path('bags') / f"{scenario}-s{seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p.add_argument('--scenario', required=True, help=f"scenario ({', '.join(available())}) or a YAML file")
+    p.add_argument('--duration', type=float, help="sim time [s] (default: the scenario's)")
+    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
+    p.add_argument('--seed', type=int, help='seed (default: the scenario file\'s, else 0)')
+    p.add_argument('--trials', type=int, default=1, help='run seeds SEED..SEED+N-1 (default 1)')
+    p.add_argument('--params', type=Path, help='ROS 2 parameter file overriding any node parameter')
+    p.add_argument('--bag', type=Path, help='bag directory (default: bags/<scenario>-s<seed>-<time>)')
+    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.add_argument('--json', action='store_true', help='print one JSON object per run')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:
+        if args.duration is not None and not args.duration > 0:
+            raise CliError(f'--duration must be > 0 (got {args.duration})')
+        if args.trials < 1:
+            raise CliError(f'--trials must be >= 1 (got {args.trials})')
+        if args.seed is not None and args.seed < 0:
+            raise CliError(f'--seed must be >= 0 (got {args.seed})')
+        base = load(args.scenario, overrides=args.params)
+        first = base.plant.seed if args.seed is None else args.seed
+        duration = base.sim.duration if args.duration is None else args.duration
+        for trial in range(args.trials):
+            scenario = base.with_seed(first + trial)
+            if args.bag is None:
+                bag = default_bag(scenario.name, scenario.plant.seed)
+            else:
+                bag = args.bag if args.trials == 1 else args.bag / f'{scenario.name}-s{scenario.plant.seed}'
+            result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
+                               domain_id=args.domain_id, progress=not args.no_progress)
+            print_result(result, scenario, as_json=args.json)
+        return 0
+    except (CliError, ScenarioError, ParameterError, BagError) as exc:
+        fail(PROG, str(exc))
+    except RunFailed as exc:
+        fail(PROG, str(exc), 1)
+    except KeyboardInterrupt:
+        fail(PROG, 'interrupted: nodes stopped, bag finalized', 130)
+
+
+def print_result(r: RunResult, scenario: Scenario, *, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps({**r.summary(), 'paper_mse': scenario.sim.paper_mse or None}), flush=True)
+        return
+    print(f'{r.scenario} (seed {r.seed}, {r.mode}): {r.samples} samples, {r.duration_s:g} s sim in '
+          f'{r.wall_s:.1f} s wall ({r.duration_s / r.wall_s:.1f}x real time)')
+    if r.plant_report:
+        print(f'  plant: {r.plant_report}')
+    print(f'  bag: {r.bag}')
+    print(f'  MSE joint encoder vs reference (from the bag): {r.mse_encoder:.4e} rad²')
+    print(f'  MSE true joint vs reference (from the bag):    {r.mse_truth:.4e} rad²')
+    if scenario.sim.paper_mse:
+        print(f'  paper:                                        {scenario.sim.paper_mse:.4e} rad²')
+    sys.stdout.flush()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

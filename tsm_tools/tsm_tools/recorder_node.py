@@ -1,0 +1,96 @@
+"""The recorder node: every contract topic, undeserialized, into a rosbag2 MCAP bag.
+
+Log time of each message is the sim time of its sample (its header stamp). The bag is
+finalized (metadata.yaml written) when every sample topic holds ``expected_samples``
+messages, and on SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py.node_support import ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for
+from tsm_msgs_py.params import ParameterError, ParamGroup, spec
+
+_STAMP = struct.Struct('<iI')
+
+
+def stamp_ns(raw: bytes) -> int:
+    """header.stamp (or Clock.clock) of a little-endian CDR message, in ns."""
+    sec, nsec = _STAMP.unpack_from(raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+@dataclass(frozen=True)
+class RecorderParams(ParamGroup):
+    bag: str = spec('', doc='bag directory to create (must not exist)')
+    expected_samples: int = spec(0, low=0, doc='finalize once every sample topic holds this many (0: on stop)')
+    metadata: str = spec('{}', doc='JSON object stored in the bag metadata as custom_data')
+
+
+class RecorderNode(TsmNode):
+    def __init__(self) -> None:
+        super().__init__(c.NODE_NAMES[c.RECORDER])
+        self.params = ParameterGroup(self, RecorderParams).value
+        peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER, c.RECORDER])
+        path = Path(self.params.bag)
+        if not self.params.bag:
+            raise ParameterError('parameter bag is required: the bag directory to create')
+        if path.exists():
+            raise ParameterError(f'parameter bag = {str(path)!r} is invalid: it exists already')
+        try:
+            custom = json.loads(self.params.metadata)
+            assert isinstance(custom, dict)
+        except (ValueError, AssertionError):
+            raise ParameterError('parameter metadata is invalid: must be a JSON object') from None
+        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        for key, value in custom.items():
+            self.writer.set_custom_data(str(key), value if isinstance(value, str) else json.dumps(value))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.writer.open()
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.counts: dict[str, int] = {}
+        self.gate = ReadyGate(self, c.RECORDER, peers)
+        qos = c.qos_profile()
+        for topic in c.TOPICS:
+            conn = self.writer.add_connection(topic.name, topic.type, typestore=typestore)
+            self.counts[topic.name] = 0
+            sub = self.create_subscription(c.message_class(topic.type), topic.name,
+                                           self._writer_for(topic.name, conn), qos, raw=True)
+            self.gate.subscriptions[topic.name] = sub
+        self.closed = False
+
+    def _writer_for(self, topic: str, conn):
+        write, counts, expected = self.writer.write, self.counts, self.params.expected_samples
+
+        def on_message(raw: bytes) -> None:
+            if self.closed:
+                return
+            write(conn, stamp_ns(raw), raw)
+            counts[topic] += 1
+            if expected and counts[topic] == expected and min(counts.values()) >= expected:
+                self.get_logger().info(f'{expected} samples on every topic: finalizing')
+                self.finish(0)
+
+        return on_message
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    return main_for('tsm_recorder', RecorderNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
