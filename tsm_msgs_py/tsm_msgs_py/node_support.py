@@ -165,6 +165,19 @@ class ReadyGate:
         return self.announced and self.heard >= set(self.peers.roles)
 
 
+def make_executor():
+    """The executor of every TSM node: rclpy's events executor unless TSM_EXECUTOR=single.
+
+    The events executor dispatches from C++ and is about twice as fast as the
+    SingleThreadedExecutor on the lockstep loop (benchmarks/ring.py measures both).
+    """
+    import os
+    if os.environ.get('TSM_EXECUTOR', 'events') == 'single':
+        return SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM."""
     node = None
@@ -176,7 +189,7 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         return 2
     try:
         node = make_node()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)

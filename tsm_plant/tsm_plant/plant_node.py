@@ -131,7 +131,9 @@ class PlantNode(TsmNode):
 
     def report(self) -> None:
         import statistics
-        line = f'run finished: {self.plant.step_index} samples, {self.plant.saturations} saturated'
+        wall = time.monotonic() - self.t0
+        line = (f'run finished: {self.plant.step_index} samples in {wall:.3f} s wall '
+                f'({self.plant.step_index / wall:.0f} steps/s), {self.plant.saturations} saturated')
         if not self.lockstep:
             lat = sorted(self.latencies)
             p = (lambda q: lat[min(len(lat) - 1, int(q * len(lat)))]) if lat else (lambda q: float('nan'))
