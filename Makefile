@@ -16,13 +16,14 @@ $(STAMP): requirements.lock $(foreach p,$(PKGS),$(p)/setup.py)
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/tsm-sim --scenario experiment
+	$(VENV)/bin/tsm-launch --scenario experiment
 
 test: $(STAMP)
 	$(VENV)/bin/pytest -q tests
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py
+	$(PY) benchmarks/graph_speed.py
 
 clean:
 	rm -rf $(VENV) ros2_ws/build ros2_ws/install ros2_ws/log

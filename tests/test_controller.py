@@ -68,12 +68,14 @@ def test_adaptive_estimates_stay_bounded_over_a_long_run():
     for key in ('theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'm_hat', 'D_hat'):
         assert np.all(np.isfinite(d[key]))
     assert np.all((d['m_hat'] >= 0.01) & (d['m_hat'] <= 0.08))
-    assert np.all((d['D_hat'] >= 0.0) & (d['D_hat'] <= 0.5))
-    assert np.max(np.abs(d['theta_hat_1'])) < 1.0
-    # The last 5 minutes track as well as the first (no slow drift).
+    assert np.all((d['D_hat'] >= 0.0) & (d['D_hat'] <= 0.3))
+    for key in ('theta_hat_1', 'theta_hat_2', 'theta_hat_3'):
+        assert np.max(np.abs(d[key])) < 0.5, key
+    # No slow drift: every minute after the first tracks within 20 % of the others.
     e2 = (result.data['y_enc'] - result.data['y_r']) ** 2
     t = result.data['t']
-    assert e2[t >= 300].mean() < 1.5 * e2[(t >= 20) & (t < 300)].mean()
+    minutes = [e2[(t >= a) & (t < a + 60)].mean() for a in range(60, 600, 60)]
+    assert max(minutes) < 1.2 * min(minutes), minutes
 
 
 def test_paper_gains_at_100hz_on_the_sensor_chain_lose_stability():

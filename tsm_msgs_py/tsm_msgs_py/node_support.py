@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import sys
 from typing import Any, Callable, Sequence, TypeVar
 
@@ -171,7 +172,6 @@ def make_executor():
     The events executor dispatches from C++ and is about twice as fast as the
     SingleThreadedExecutor on the lockstep loop (benchmarks/ring.py measures both).
     """
-    import os
     if os.environ.get('TSM_EXECUTOR', 'events') == 'single':
         return SingleThreadedExecutor()
     from rclpy.experimental import EventsExecutor
@@ -191,8 +191,19 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         node = make_node()
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
+        profile_dir = os.environ.get('TSM_PROFILE_DIR')
+        profiler = None
+        if profile_dir:  # developer aid: cProfile of the spin loop, one file per node
+            import cProfile
+            profiler = cProfile.Profile()
+            profiler.enable()
+        try:
+            while rclpy.ok() and not node.done:
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            if profiler is not None:
+                profiler.disable()
+                profiler.dump_stats(os.path.join(profile_dir, f'{prog}.prof'))
         return node.exit_code
     except ParameterError as exc:
         print(f'{prog}: error: {exc}', file=sys.stderr)

@@ -127,6 +127,7 @@ def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path
         'tsm_controller': merge(scenario.node_parameters.get('tsm_controller', {}),
                                 {'peers': peers, 'use_sim_time': lockstep}),
         'tsm_recorder': {'bag': str(bag), 'expected_samples': samples, 'peers': peers,
+                         'expect_clock': lockstep,
                          'metadata': json.dumps(extra)},
     }
     return {node: {'ros__parameters': values} for node, values in sections.items()}

@@ -34,6 +34,7 @@ class RecorderParams(ParamGroup):
     bag: str = spec('', doc='bag directory to create (must not exist)')
     expected_samples: int = spec(0, low=0, doc='finalize once every sample topic holds this many (0: on stop)')
     metadata: str = spec('{}', doc='JSON object stored in the bag metadata as custom_data')
+    expect_clock: bool = spec(True, doc='count /clock among the sample topics (lockstep runs)')
 
 
 class RecorderNode(TsmNode):
@@ -58,6 +59,7 @@ class RecorderNode(TsmNode):
         self.writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts: dict[str, int] = {}
+        self.expected_topics = [t for t in c.SAMPLE_TOPICS if self.params.expect_clock or t != c.CLOCK]
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
         for topic in c.TOPICS:
@@ -76,7 +78,8 @@ class RecorderNode(TsmNode):
                 return
             write(conn, stamp_ns(raw), raw)
             counts[topic] += 1
-            if expected and counts[topic] == expected and min(counts.values()) >= expected:
+            if expected and counts[topic] == expected and all(
+                    counts[t] >= expected for t in self.expected_topics):
                 self.get_logger().info(f'{expected} samples on every topic: finalizing')
                 self.finish(0)
 

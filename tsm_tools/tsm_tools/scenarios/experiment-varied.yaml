@@ -18,7 +18,7 @@ tsm_controller:
       projection: true
       m_min: 0.01
       m_max: 0.08
-      D_max: 0.5
+      D_max: 0.3
       epsilon: 0.5
       saturation_aware: true
 tsm_sim:

@@ -1,0 +1,54 @@
+"""Helpers for tests that start ROS nodes: each run on its own domain, every process reaped."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+
+
+def tsm(cmd: str, *args: str, timeout: float = 600, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / cmd), *args], capture_output=True, text=True, timeout=timeout,
+                          cwd=kw.pop('cwd', Path(__file__).parent), **kw)
+
+
+def children(pid: int) -> dict[int, str]:
+    """Direct children of ``pid``: {pid: command line}."""
+    out = {}
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / 'stat').read_text()
+            ppid = int(stat.rsplit(')', 1)[1].split()[1])
+            if ppid == pid:
+                out[int(entry.name)] = (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode()
+        except (OSError, ValueError, IndexError):
+            continue
+    return out
+
+
+def wait_for(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+def reap(proc: subprocess.Popen) -> None:
+    """Stop a launcher and whatever it started, whatever state the test left them in."""
+    for pid in children(proc.pid):
+        try:
+            os.killpg(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait(timeout=30)

@@ -1,0 +1,173 @@
+"""The node graph: separate processes, lockstep, recorded to MCAP, MSE read from the bag."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from graph_helpers import BIN, children, reap, tsm, wait_for
+from tsm_msgs_py import contract as c
+from tsm_tools.bag import decode_joint_state, iter_raw, read_series, tracking
+from tsm_tools.launch import run_graph
+from tsm_tools.scenarios import load
+from tsm_tools.simulator import simulate
+
+LIMITS = Path(__file__).resolve().parents[1] / 'tsm_tools' / 'tsm_tools' / 'limits' / 'paper.yaml'
+DURATION = 20.0
+SAMPLES = 2000
+
+
+@pytest.fixture(scope='module')
+def lockstep_bags(tmp_path_factory):
+    """Two lockstep runs of `experiment` with one seed, and one of `no-compensation`."""
+    root = tmp_path_factory.mktemp('graph')
+    runs = {}
+    for key, scenario in (('a', 'experiment'), ('b', 'experiment'), ('pid', 'no-compensation')):
+        runs[key] = run_graph(load(scenario).with_seed(7), duration=DURATION, mode='lockstep',
+                              bag=root / key, progress=False)
+    return runs
+
+
+def commands(bag: Path) -> list[bytes]:
+    return [raw for topic, _, raw in iter_raw(bag, [c.COMMAND])]
+
+
+def test_graph_mse_equals_the_offline_simulator(lockstep_bags):
+    sim = simulate(load('experiment').with_seed(7), duration=DURATION)
+    run = lockstep_bags['a']
+    assert run.mse_encoder == pytest.approx(sim.mse_encoder, rel=1e-9)
+    assert run.mse_truth == pytest.approx(sim.mse_truth, rel=1e-9)
+    recorded = read_series(run.bag, [c.COMMAND])[c.COMMAND].effort[:, 0]
+    np.testing.assert_allclose(recorded, sim.data['u'], rtol=1e-12, atol=0)
+
+
+def test_two_lockstep_runs_give_identical_commands(lockstep_bags):
+    a, b = commands(lockstep_bags['a'].bag), commands(lockstep_bags['b'].bag)
+    assert len(a) == SAMPLES and a == b
+
+
+def test_one_message_per_sample_on_every_topic(lockstep_bags):
+    bag = lockstep_bags['a'].bag
+    stamps: dict[str, list[int]] = {t: [] for t in c.SAMPLE_TOPICS}
+    for topic, log_time, raw in iter_raw(bag):
+        stamps[topic].append(log_time)
+    expected = [c.sample_ns(k, 0.01) for k in range(SAMPLES)]
+    for topic, got in stamps.items():
+        assert sorted(got) == expected, topic
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['storage_identifier'] == 'mcap'
+    assert meta['message_count'] == SAMPLES * len(c.SAMPLE_TOPICS)
+    assert meta['custom_data']['scenario'] == 'experiment' and meta['custom_data']['seed'] == '7'
+
+
+def test_bag_opens_with_rosbags_and_mcap_readers(lockstep_bags):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    bag = lockstep_bags['a'].bag
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [x for x in reader.connections if x.topic == c.TRUTH]
+        msgs = [reader.deserialize(raw, conn.msgtype) for conn, _, raw in reader.messages(connections=conns)]
+    assert len(msgs) == SAMPLES
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with next(bag.glob('*.mcap')).open('rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        cmds = [m for _, _, _, m in reader.iter_decoded_messages(topics=[c.COMMAND])]
+    assert len(cmds) == SAMPLES
+    assert list(cmds[5].name) == ['actuator'] and len(cmds[5].effort) == 1
+    assert (cmds[5].header.stamp.sec, cmds[5].header.stamp.nanosec) == (0, 50_000_000)
+
+
+def test_truth_and_command_follow_the_contract(lockstep_bags):
+    bag = lockstep_bags['a'].bag
+    sim = simulate(load('experiment').with_seed(7), duration=DURATION)
+    s = read_series(bag, [c.TRUTH, c.COMMAND])
+    truth, cmd = s[c.TRUTH], s[c.COMMAND]
+    assert truth.names == ('joint', 'actuator') and cmd.names == ('actuator',)
+    np.testing.assert_array_equal(truth.position[:, 0], sim.data['y'])          # y at t_k
+    np.testing.assert_array_equal(truth.velocity[:, 0], sim.data['yd'])
+    np.testing.assert_array_equal(truth.position[:, 1], sim.data['x'])
+    # effort[actuator] at t_k is the torque applied over [t_{k-1}, t_k): u_{k-1}, saturated.
+    np.testing.assert_array_equal(truth.effort[1:, 1], sim.data['u_applied'][:-1])
+    assert truth.effort[0, 1] == 0.0
+    # The command for sample k carries the stamp of the estimate it came from: t_k.
+    np.testing.assert_array_equal(cmd.stamps, truth.stamps)
+
+
+def test_mse_from_bags_meets_the_checked_in_limits(lockstep_bags):
+    limits = yaml.safe_load(LIMITS.read_text())
+    mse = {}
+    for key, scenario in (('a', 'experiment'), ('pid', 'no-compensation')):
+        d = tracking(lockstep_bags[key].bag)           # from the bag, not node memory
+        mse[scenario] = float(np.mean((d['y_enc'] - d['y_r']) ** 2))
+    assert mse['experiment'] <= limits['experiment']['mse_encoder_max']
+    rule = limits['no-compensation']['worse_than']
+    assert mse['no-compensation'] >= rule['factor'] * mse[rule['scenario']]
+
+
+def test_realtime_run_counts_late_commands(tmp_path):
+    run = run_graph(load('experiment'), duration=2.0, mode='realtime', bag=tmp_path / 'rt',
+                    progress=False)
+    assert 'late commands' in run.plant_report and 'latency p50' in run.plant_report
+    assert run.samples == 200
+    s = read_series(run.bag, [c.PLANT_STATE])[c.PLANT_STATE]
+    assert 'late_commands' in s.names
+    assert np.all(np.diff(s.column('position', 'late_commands')) >= 0)
+
+
+def test_node_refuses_an_out_of_range_parameter():
+    out = tsm('tsm-controller', '--ros-args', '-p', 'adaptive_backstepping.alpha_1:=-3.0', timeout=60)
+    assert out.returncode != 0
+    assert 'adaptive_backstepping.alpha_1' in out.stderr and '> 0' in out.stderr
+    assert 'Traceback' not in out.stderr
+    out = tsm('tsm-plant', '--ros-args', '-p', 'friction.sigma:=abc', timeout=60)
+    assert out.returncode != 0 and 'friction.sigma' in out.stderr and 'Traceback' not in out.stderr
+
+
+def test_killed_controller_stops_the_run_and_leaves_a_readable_bag(tmp_path):
+    bag = tmp_path / 'killed'
+    proc = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--duration', '600',
+                             '--bag', str(bag), '--no-progress'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
+    try:
+        mcap = lambda: next(bag.glob('*.mcap'), None)
+        wait_for(lambda: mcap() is not None and mcap().stat().st_size > 200_000, 120, 'recording')
+        ctl = [pid for pid, cmd in children(proc.pid).items() if 'tsm_controller' in cmd]
+        assert ctl
+        import os
+        os.kill(ctl[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        reap(proc)
+    assert proc.returncode != 0
+    assert 'tsm_controller' in err.splitlines()[0] and 'signal 9' in err
+    data = tracking(bag)
+    assert (bag / 'metadata.yaml').is_file()
+    assert data['t'].size > 100
+
+
+def test_two_runs_at_once_do_not_cross_talk(tmp_path):
+    procs = [subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', name, '--duration', '3',
+                               '--seed', '2', '--bag', str(tmp_path / name), '--json', '--no-progress'],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+             for name in ('experiment', 'no-compensation')]
+    try:
+        outs = [p.communicate(timeout=300) for p in procs]
+    finally:
+        for p in procs:
+            reap(p)
+    for p, (out, err) in zip(procs, outs):
+        assert p.returncode == 0, err
+    results = [json.loads(o.strip().splitlines()[-1]) for o, _ in outs]
+    for name, r in zip(('experiment', 'no-compensation'), results):
+        sim = simulate(load(name).with_seed(2), duration=3.0)
+        assert r['samples'] == 300
+        assert r['mse_encoder'] == pytest.approx(sim.mse_encoder, rel=1e-9)
