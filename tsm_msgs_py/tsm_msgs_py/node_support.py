@@ -26,9 +26,9 @@ from tsm_msgs_py.params import (
 G = TypeVar('G')
 
 
-def _descriptor(name: str, f: dataclasses.Field) -> ParameterDescriptor:
+def _descriptor(name: str, f: dataclasses.Field, read_only: bool = False) -> ParameterDescriptor:
     d = ParameterDescriptor(name=name, description=f"{f.metadata['doc']} (valid: {describe_field(f)})",
-                            dynamic_typing=True)
+                            dynamic_typing=True, read_only=read_only)
     rng = f.metadata['range']
     if isinstance(f.default, bool) or isinstance(f.default, str):
         return d
@@ -47,11 +47,13 @@ class ParameterGroup:
 
     A change through ``set_parameters`` is checked by the same ranges as start-up; a
     rejected change leaves the node on its old values. Accepted changes are handed to
-    ``on_change`` as the rebuilt group.
+    ``on_change`` as the rebuilt group. Without ``on_change``, or for names in
+    ``read_only`` (and below them), parameters are read-only once the node runs.
     """
 
     def __init__(self, node: Node, cls: type[G], *, prefix: str = '',
-                 on_change: Callable[[G], None] | None = None) -> None:
+                 on_change: Callable[[G], None] | None = None,
+                 read_only: Sequence[str] = ()) -> None:
         self.node, self.cls, self.prefix = node, cls, prefix
         self.specs = {prefix + name: (name, f) for name, f in iter_specs(cls)}
         defaults = to_flat(cls())
@@ -59,7 +61,8 @@ class ParameterGroup:
         overrides = getattr(node, '_parameter_overrides', {})
         for full, (name, f) in self.specs.items():
             try:
-                param = node.declare_parameter(full, defaults[name], _descriptor(full, f))
+                ro = on_change is None or any(full == r or full.startswith(r + '.') for r in read_only)
+                param = node.declare_parameter(full, defaults[name], _descriptor(full, f, ro))
                 values[name] = param.value
             except Exception:  # rclpy refuses an override outside the descriptor's range
                 raw = overrides[full].value if full in overrides else None

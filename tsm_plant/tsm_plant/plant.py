@@ -105,6 +105,17 @@ class TsmPlant:
         self._ratio = self.params.joint.r_o / self.params.joint.r_i
         self._terms = self._make_rhs()
 
+    def reconfigure(self, params: PlantParams) -> None:
+        """New friction, joint, environment or torque-limit values; state and time kept."""
+        fixed = ('period', 'substeps', 'seed', 'sensors', 'configuration')
+        changed = [k for k in fixed if getattr(params, k) != getattr(self.params, k)]
+        if changed:
+            raise ValueError(f'cannot change {changed[0]} of a running plant')
+        self.params = params
+        self._ratio = params.joint.r_o / params.joint.r_i
+        self.loadcells.r_i = params.joint.r_i
+        self._terms = self._make_rhs()
+
     def set_state(self, *, y: float = 0.0, yd: float = 0.0, zeta: float = 0.0) -> None:
         """Start from a given joint angle, velocity and friction state (default: all zero)."""
         self._y, self._yd, self._zeta, self._ydd = float(y), float(yd), float(zeta), 0.0

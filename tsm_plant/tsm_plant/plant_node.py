@@ -30,7 +30,10 @@ class PlantRunParams(ParamGroup):
 class PlantNode(TsmNode):
     def __init__(self) -> None:
         super().__init__(c.NODE_NAMES[c.PLANT])
-        self.params = ParameterGroup(self, PlantParams).value
+        # The model's physics can change mid-run; time base, seed and sensors cannot.
+        self.params = ParameterGroup(self, PlantParams, on_change=self.reconfigure,
+                                     read_only=('period', 'substeps', 'seed', 'sensors',
+                                                'configuration')).value
         self.run = ParameterGroup(self, PlantRunParams).value
         peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER])
         self.plant = TsmPlant(self.params)
@@ -53,6 +56,10 @@ class PlantNode(TsmNode):
         self.latencies: list[float] = []
         self.sent_at = 0.0
         self.t0 = 0.0
+
+    def reconfigure(self, params: PlantParams) -> None:
+        self.plant.reconfigure(params)
+        self.params = params
 
     # -- start-up -------------------------------------------------------------------
     def start(self) -> None:
