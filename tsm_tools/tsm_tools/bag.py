@@ -73,6 +73,72 @@ def decode_joint_state(raw: bytes) -> tuple[int, tuple[str, ...], tuple[float, .
     return sec * 1_000_000_000 + nsec, tuple(names), arrays[0], arrays[1], arrays[2]
 
 
+def joint_state_layout(raw: bytes) -> tuple[tuple[str, ...], int, list[tuple[int, int]]]:
+    """(names, end of the name block, [(offset, count)] of position, velocity, effort)."""
+    off = 12
+    (n,) = _U32.unpack_from(raw, off)
+    off += 4 + n
+    off += -off % 4
+    (count,) = _U32.unpack_from(raw, off)
+    off += 4
+    names = []
+    for _ in range(count):
+        off += -off % 4
+        (n,) = _U32.unpack_from(raw, off)
+        names.append(raw[off + 4:off + 3 + n].decode())
+        off += 4 + n
+    names_end = off
+    fields = []
+    for _ in range(3):
+        off += -off % 4
+        (n,) = _U32.unpack_from(raw, off)
+        off += 4
+        if n:
+            off += -(off - 4) % 8
+        fields.append((off, n))
+        off += 8 * n
+    return tuple(names), names_end, fields
+
+
+def _gather(part, offsets: np.ndarray, width: int) -> np.ndarray:
+    """(n, width) bytes of every message of ``part`` at ``offsets`` past each message start."""
+    idx = (part.start[:, None] + offsets[None, :]) if offsets.ndim else None
+    if idx is None:
+        idx = part.start[:, None] + (int(offsets) + np.arange(width))[None, :]
+    return part.buf[idx]
+
+
+def decode_parts(topic: str, parts: list) -> 'Series':
+    """Vectorized decode of one JointState topic from scanned parts (all of one layout)."""
+    from tsm_tools.mcap_scan import message_bytes
+    parts = [p for p in parts if p.log_time.size]
+    if not parts:
+        raise BagError(f'no messages on {topic}')
+    first = message_bytes(parts[0], 0)
+    names, names_end, fields = joint_state_layout(first)
+    size = len(first)
+    head = np.frombuffer(first[12:names_end], dtype=np.uint8)
+    stamps, cols = [], [[], [], []]
+    for part in parts:
+        if np.any(part.length != size):
+            raise BagError(f'{topic}: messages of different layouts')
+        block = _gather(part, np.int64(0), size).reshape(-1, size)
+        if not np.array_equal(block[:, 12:names_end], np.broadcast_to(head, (block.shape[0], head.size))):
+            raise BagError(f'{topic}: messages with different joint names')
+        sec = block[:, 4:8].copy().view('<i4').astype(np.int64).ravel()
+        nsec = block[:, 8:12].copy().view('<u4').astype(np.int64).ravel()
+        stamps.append(sec * 1_000_000_000 + nsec)
+        for i, (off, n) in enumerate(fields):
+            if n:
+                cols[i].append(block[:, off:off + 8 * n].copy().view('<f8').reshape(-1, n))
+            else:
+                cols[i].append(np.empty((block.shape[0], 0)))
+    order_stamps = np.concatenate(stamps)
+    order = np.argsort(order_stamps, kind='stable')
+    arrays = [np.concatenate(c)[order] for c in cols]
+    return Series(topic, names, order_stamps[order], arrays[0], arrays[1], arrays[2])
+
+
 def mcap_files(bag: Path) -> list[Path]:
     """The .mcap files of a bag directory, or a one-line :class:`BagError`."""
     bag = Path(bag)
@@ -104,51 +170,55 @@ def custom_data(bag: Path) -> dict[str, str]:
     return dict(metadata(bag).get('custom_data') or {})
 
 
-def iter_raw(bag: Path, topics: Iterable[str] | None = None):
-    """(topic, log_time_ns, raw bytes) in file order; a damaged file is a BagError."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-    wanted = None if topics is None else set(topics)
+def scan_bag(bag: Path):
+    """Scan every .mcap file of a bag (see :mod:`tsm_tools.mcap_scan`)."""
+    from tsm_tools.mcap_scan import McapFormatError, Scan, scan
+    total = Scan()
     for path in mcap_files(bag):
         if path.stat().st_size == 0:
             raise BagError(f'{path}: empty file, not an MCAP bag')
         try:
-            with path.open('rb') as fh:
-                reader = make_reader(fh)
-                for _, channel, message in reader.iter_messages(topics=wanted, log_time_order=False):
-                    yield channel.topic, message.log_time, message.data
-        except (McapError, struct.error, ValueError, EOFError) as exc:
-            raise BagError(f'{path}: damaged or truncated MCAP file ({exc}); '
-                           'try tsm-bag-recover') from None
+            part = scan(path)
+        except McapFormatError as exc:
+            raise BagError(f'{path}: {exc}') from None
+        if part.truncated:
+            raise BagError(f'{path}: truncated MCAP file (the recording was cut short); '
+                           'tsm-bag-recover rebuilds a readable bag from it')
+        offset = max(total.channels, default=0) + 1 if total.channels else 0
+        for cid, ch in part.channels.items():
+            total.channels[cid + offset] = ch
+            total.parts[cid + offset] = part.parts.get(cid, [])
+    return total
 
 
-def read_series(bag: Path, topics: Iterable[str]) -> dict[str, Series]:
+def iter_raw(bag: Path, topics: Iterable[str] | None = None):
+    """(topic, log_time_ns, raw bytes) of every message, chunk by chunk."""
+    from tsm_tools.mcap_scan import message_bytes
+    s = scan_bag(bag)
+    wanted = None if topics is None else set(topics)
+    for cid, ch in s.channels.items():
+        if wanted is not None and ch.topic not in wanted:
+            continue
+        for part in s.parts.get(cid, []):
+            for i in range(part.log_time.size):
+                yield ch.topic, int(part.log_time[i]), message_bytes(part, i)
+
+
+def read_series(bag: Path, topics: Iterable[str], *, scanned=None) -> dict[str, Series]:
     """Decode the given JointState topics; each topic's messages sorted by stamp."""
-    topics = list(topics)
-    rows: dict[str, list] = {t: [] for t in topics}
-    for topic, _, raw in iter_raw(bag, topics):
-        rows[topic].append(decode_joint_state(raw))
+    s = scanned if scanned is not None else scan_bag(bag)
     out: dict[str, Series] = {}
-    for topic, msgs in rows.items():
-        if not msgs:
+    for topic in topics:
+        parts = s.topic_parts(topic)
+        if not any(p.log_time.size for p in parts):
             raise BagError(f'{bag}: no messages on {topic}')
-        msgs.sort(key=lambda m: m[0])
-        names = msgs[0][1]
-
-        def arr(i: int) -> np.ndarray:
-            width = max(len(m[i]) for m in msgs)
-            if any(len(m[i]) != width for m in msgs):
-                raise BagError(f'{topic}: messages of different layouts')
-            return np.array([m[i] for m in msgs], dtype=float).reshape(len(msgs), width)
-
-        out[topic] = Series(topic, names, np.array([m[0] for m in msgs], dtype=np.int64),
-                            arr(2), arr(3), arr(4))
+        out[topic] = decode_parts(topic, parts)
     return out
 
 
-def tracking(bag: Path) -> dict[str, np.ndarray]:
+def tracking(bag: Path, *, scanned=None) -> dict[str, np.ndarray]:
     """Reference, joint encoder and true joint angle on the common sample stamps."""
-    s = read_series(bag, [c.REFERENCE, c.ENCODERS, c.TRUTH])
+    s = read_series(bag, [c.REFERENCE, c.ENCODERS, c.TRUTH], scanned=scanned)
     ref, enc, tru = s[c.REFERENCE], s[c.ENCODERS], s[c.TRUTH]
     stamps = np.intersect1d(np.intersect1d(ref.stamps, enc.stamps), tru.stamps)
     if stamps.size == 0:

@@ -293,7 +293,7 @@ class _Progress:
         if enabled and sys.stderr.isatty():
             from tqdm import tqdm
             self.bar = tqdm(total=round(duration, 2), unit='s sim', file=sys.stderr,
-                            bar_format='{l_bar}{bar}| {n:.2f}/{total:.2f} s sim {postfix}')
+                            bar_format='{l_bar}{bar}| {n:.2f}/{total:.2f} s sim{postfix}')
 
     def update(self, sim_t: float, wall: float) -> None:
         if self.bar is not None:
