@@ -111,14 +111,22 @@ class Peers:
         return cls(tuple(names))
 
 
-def declare_peers(node: Node, default: Sequence[str]) -> Peers:
-    d = ParameterDescriptor(
-        name='peers', description='roles taking part in this run: ' + ', '.join(contract.ROLES),
-        read_only=True)
-    value = node.declare_parameter('peers', list(default), d).value
+def declare_string_list(node: Node, name: str, default: Sequence[str], description: str) -> list[str]:
+    """A read-only string-array parameter, refused in one line if it is anything else."""
+    d = ParameterDescriptor(name=name, description=description, read_only=True)
+    try:
+        value = node.declare_parameter(name, list(default), d).value
+    except Exception:
+        value = None
     if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
-        raise ParameterError(f'parameter peers = {value!r} is invalid: must be a list of role names')
-    return Peers.parse(value)
+        raise ParameterError(f'parameter {name} is invalid: must be a list of strings')
+    return list(value)
+
+
+def declare_peers(node: Node, default: Sequence[str]) -> Peers:
+    names = declare_string_list(node, 'peers', default,
+                                'roles taking part in this run: ' + ', '.join(contract.ROLES))
+    return Peers.parse(names)
 
 
 class ReadyGate:

@@ -1,8 +1,21 @@
-"""Tracking-error measures."""
+"""Tracking-error measures, and the per-bag analysis behind tsm-analyze. No rclpy."""
 
 from __future__ import annotations
 
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
 import numpy as np
+
+# The paper's Table I and §V numbers (DESIGN.md §4), by scenario, trial = seed 1..5.
+PAPER_TRIALS = {
+    'experiment': (2.1977e-4, 1.1921e-4, 2.5114e-4, 2.3282e-4, 1.6461e-4),
+    'experiment-varied': (2.7876e-4, 2.1214e-4, 2.8328e-4, 2.9655e-4, 3.3967e-4),
+    'no-compensation': (2.2e-3,),
+}
 
 
 def mse(y: np.ndarray, y_r: np.ndarray) -> float:
@@ -11,3 +24,166 @@ def mse(y: np.ndarray, y_r: np.ndarray) -> float:
     if y.shape != y_r.shape or y.size == 0:
         raise ValueError(f'mse needs two equal, non-empty series (got {y.shape} and {y_r.shape})')
     return float(np.mean((y - y_r) ** 2))
+
+
+@dataclass
+class BagReport:
+    """The numbers of one run, read from its bag."""
+
+    bag: str
+    scenario: str
+    controller: str
+    estimator: str
+    seed: str
+    mode: str
+    parameter_digest: str
+    samples: int
+    duration_s: float
+    mse_encoder: float
+    mse_truth: float
+    rmse_encoder: float
+    max_abs_error: float
+    rms_torque: float
+    saturations: int
+    late_commands: int | None
+    estimators: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
+    """Every figure of one bag (raises BagError with one line if it cannot)."""
+    from tsm_msgs_py import contract as c
+    from tsm_tools.bag import BagError, custom_data, read_series, scan_bag, tracking
+    bag = Path(bag)
+    scanned = scan_bag(bag)
+    data = tracking(bag, scanned=scanned)
+    meta = custom_data(bag)
+    err_enc = data['y_enc'] - data['y_r']
+    period = float(np.median(np.diff(data['t']))) if data['t'].size > 1 else 0.0
+    cmd = read_series(bag, [c.COMMAND], scanned=scanned)[c.COMMAND]
+    saturations, late = 0, None
+    if scanned.count(c.PLANT_STATE):
+        state = read_series(bag, [c.PLANT_STATE], scanned=scanned)[c.PLANT_STATE]
+        saturations = int(state.column('position', 'saturations')[-1])
+        if meta.get('mode') == 'realtime':
+            late = int(state.column('position', 'late_commands')[-1])
+    report = BagReport(
+        bag=str(bag), scenario=meta.get('scenario', '?'), controller=meta.get('controller', '?'),
+        estimator=meta.get('estimator', '?'), seed=meta.get('seed', '?'), mode=meta.get('mode', '?'),
+        parameter_digest=meta.get('parameter_digest', '?'), samples=int(data['t'].size),
+        duration_s=round(data['t'].size * period, 9), mse_encoder=mse(data['y_enc'], data['y_r']),
+        mse_truth=mse(data['y'], data['y_r']), rmse_encoder=float(np.sqrt(np.mean(err_enc ** 2))),
+        max_abs_error=float(np.max(np.abs(err_enc))),
+        rms_torque=float(np.sqrt(np.mean(cmd.column('effort', 'actuator') ** 2))),
+        saturations=saturations, late_commands=late)
+    if estimators:
+        if period <= 0:
+            raise BagError(f'{bag}: too few samples to re-estimate')
+        report.estimators = compare_estimators(bag, estimators, period=period, scanned=scanned)
+    return report
+
+
+def reestimate(positions: np.ndarray, kind: str, *, period: float,
+               parameters: dict | None = None) -> np.ndarray:
+    """Velocities of one encoder channel through a core estimator, offline (no ROS)."""
+    from tsm_estimator.config import EstimatorConfig, make_estimator
+    from tsm_msgs_py.params import build
+    values = {'kind': kind, f'{kind}.period': period, **(parameters or {})}
+    est = make_estimator(build(EstimatorConfig, values))
+    update = est.update
+    return np.fromiter((update(float(x)).velocity for x in positions), dtype=float,
+                       count=len(positions))
+
+
+def lag_samples(estimate: np.ndarray, truth: np.ndarray, max_lag: int = 50) -> int:
+    """Shift (in samples) that best aligns ``estimate`` with ``truth`` (positive: it lags)."""
+    best, best_err = 0, math.inf
+    n = truth.size
+    for k in range(0, min(max_lag, n // 2)):
+        e = float(np.mean((estimate[k:] - truth[:n - k]) ** 2))
+        if e < best_err:
+            best, best_err = k, e
+    return best
+
+
+def compare_estimators(bag: Path, kinds: Sequence[str], *, period: float, scanned=None,
+                       channel: str = 'joint') -> dict[str, dict[str, float]]:
+    """Re-run each estimator over the bag's encoder stream; RMS error and lag vs truth."""
+    from tsm_msgs_py import contract as c
+    from tsm_tools.bag import read_series
+    s = read_series(bag, [c.ENCODERS, c.TRUTH], scanned=scanned)
+    enc, truth = s[c.ENCODERS], s[c.TRUTH]
+    stamps = np.intersect1d(enc.stamps, truth.stamps)
+    x = enc.column('position', channel)[np.searchsorted(enc.stamps, stamps)]
+    v = truth.column('velocity', channel)[np.searchsorted(truth.stamps, stamps)]
+    keep = slice(int(round(2.0 / period)), None)   # past every estimator's start-up
+    out = {}
+    for kind in kinds:
+        est = reestimate(x, kind, period=period)
+        out[kind] = {'rms_velocity_error': float(np.sqrt(np.mean((est[keep] - v[keep]) ** 2))),
+                     'lag_s': lag_samples(est[keep], v[keep]) * period}
+    return out
+
+
+def group_table(reports: Sequence[BagReport]) -> list[str]:
+    """The Table I analogue: one row per bag, a mean ± spread row per scenario, the paper beside."""
+    lines = [f"{'scenario':18s} {'seed':>4s} {'MSE encoder':>12s} {'MSE truth':>11s} {'max |e|':>9s} "
+             f"{'RMS u':>8s} {'sat':>4s} {'late':>5s}   {'paper (trial = seed)':>20s}"]
+    by: dict[str, list[BagReport]] = {}
+    for r in reports:
+        by.setdefault(r.scenario, []).append(r)
+    for scen, rows in by.items():
+        paper = PAPER_TRIALS.get(scen, ())
+        for r in sorted(rows, key=lambda r: (_int(r.seed), r.bag)):
+            trial = _int(r.seed)
+            ref = paper[trial - 1] if 1 <= trial <= len(paper) else (paper[0] if len(paper) == 1 else None)
+            late = '-' if r.late_commands is None else str(r.late_commands)
+            lines.append(f'{scen:18s} {r.seed:>4s} {r.mse_encoder:12.4e} {r.mse_truth:11.4e} '
+                         f'{r.max_abs_error:9.4f} {r.rms_torque:8.4f} {r.saturations:4d} {late:>5s}   '
+                         f"{'' if ref is None else f'{ref:.4e}':>20s}")
+        vals = np.array([r.mse_encoder for r in rows])
+        spread = float(np.std(vals, ddof=1)) if vals.size > 1 else 0.0
+        pmean = f'{np.mean(paper):.4e} ± {np.std(paper, ddof=1) if len(paper) > 1 else 0:.1e}' if paper else ''
+        lines.append(f"{scen + ' mean':18s} {len(rows):>4d} {vals.mean():12.4e} ± {spread:.1e}"
+                     f"{'':>32s}{pmean:>23s}")
+    return lines
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        return -1
+
+
+def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:
+    """Every limit a bag breaks, one line each (empty when all hold)."""
+    broken = []
+    means: dict[str, float] = {}
+    for r in reports:
+        means.setdefault(r.scenario, [])  # type: ignore[arg-type]
+    for scen in means:
+        vals = [r.mse_encoder for r in reports if r.scenario == scen]
+        means[scen] = float(np.mean(vals))
+    for r in reports:
+        rule = limits.get(r.scenario)
+        if not isinstance(rule, dict):
+            continue
+        cap = rule.get('mse_encoder_max')
+        if cap is not None and not r.mse_encoder <= float(cap):
+            broken.append(f'{r.bag}: {r.scenario} mse_encoder {r.mse_encoder:.4e} > mse_encoder_max {float(cap):.4e}')
+        worse = rule.get('worse_than')
+        if isinstance(worse, dict):
+            other, factor = worse.get('scenario'), float(worse.get('factor', 1.0))
+            if other not in means:
+                broken.append(f'{r.bag}: {r.scenario} worse_than needs a bag of scenario {other}')
+            elif not r.mse_encoder >= factor * means[other]:
+                broken.append(f'{r.bag}: {r.scenario} mse_encoder {r.mse_encoder:.4e} < {factor:g} x '
+                              f'{other} mean {means[other]:.4e}')
+    return broken
+
+
+def report_json(r: BagReport) -> str:
+    return json.dumps(r.as_dict())

@@ -17,7 +17,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for
+from tsm_msgs_py.node_support import (
+    ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for)
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 
 _STAMP = struct.Struct('<iI')
@@ -42,6 +43,11 @@ class RecorderNode(TsmNode):
         super().__init__(c.NODE_NAMES[c.RECORDER])
         self.params = ParameterGroup(self, RecorderParams).value
         peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER, c.RECORDER])
+        topics = declare_string_list(self, 'topics', list(c.SAMPLE_TOPICS),
+                                     'topics to record (default: every contract topic)')
+        unknown = [t for t in topics if t not in c.SAMPLE_TOPICS]
+        if unknown:
+            raise ParameterError(f'parameter topics is invalid: {unknown[0]} is not a contract topic')
         path = Path(self.params.bag)
         if not self.params.bag:
             raise ParameterError('parameter bag is required: the bag directory to create')
@@ -59,10 +65,12 @@ class RecorderNode(TsmNode):
         self.writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts: dict[str, int] = {}
-        self.expected_topics = [t for t in c.SAMPLE_TOPICS if self.params.expect_clock or t != c.CLOCK]
+        self.expected_topics = [t for t in topics if self.params.expect_clock or t != c.CLOCK]
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
         for topic in c.TOPICS:
+            if topic.name not in topics:
+                continue
             conn = self.writer.add_connection(topic.name, topic.type, typestore=typestore)
             self.counts[topic.name] = 0
             sub = self.create_subscription(c.message_class(topic.type), topic.name,

@@ -1,0 +1,103 @@
+"""tsm-analyze: tracking figures of recorded runs, from their bags (Table I style)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from tsm_msgs_py import contract as c
+from tsm_tools.analysis import BagReport, analyze_bag, check_limits, group_table, reestimate
+from tsm_tools.bag import BagError, read_series, scan_bag, tracking
+from tsm_tools.cli import CliError, fail
+
+PROG = 'tsm-analyze'
+ESTIMATORS = ('tilli', 'euler', 'lowpass')
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__)
+    p.add_argument('bags', nargs='+', type=Path, metavar='BAG', help='rosbag2 directories (or .mcap files)')
+    p.add_argument('--json', action='store_true', help='one JSON object per bag instead of the table')
+    p.add_argument('--plot', type=Path, metavar='DIR', help='write PNG figures into DIR')
+    p.add_argument('--check', type=Path, metavar='LIMITS', help='YAML limits; exit 1 naming each one broken')
+    p.add_argument('--estimators', default='', help='comma list of estimators to re-run offline over '
+                   f"the encoder stream ({', '.join(ESTIMATORS)})")
+    return p
+
+
+def plot_bag(bag: Path, report: BagReport, out: Path) -> list[Path]:
+    from tsm_tools import figures
+    out.mkdir(parents=True, exist_ok=True)
+    stem = bag.name
+    scanned = scan_bag(bag)
+    data = tracking(bag, scanned=scanned)
+    title = f'{report.scenario}, seed {report.seed} ({report.controller})'
+    made = [figures.tracking_figure(data, title, out / f'{stem}-tracking.png')]
+    if scanned.count(c.CONTROLLER_STATE):
+        st = read_series(bag, [c.CONTROLLER_STATE], scanned=scanned)[c.CONTROLLER_STATE]
+        values = {n: st.position[:, i] for i, n in enumerate(st.names)}
+        if 'm_hat' in values:
+            made.append(figures.adaptive_figure(st.stamps / 1e9, values, f'adaptive estimates: {title}',
+                                                out / f'{stem}-adaptive.png'))
+    s = read_series(bag, [c.ENCODERS, c.TRUTH], scanned=scanned)
+    t = s[c.ENCODERS].stamps / 1e9
+    period = float(np.median(np.diff(t)))
+    x = s[c.ENCODERS].column('position', 'joint')
+    estimates = {k: reestimate(x, k, period=period) for k in ESTIMATORS}
+    made.append(figures.estimator_figure(t, s[c.TRUTH].column('velocity', 'joint'), estimates,
+                                         f'velocity estimators on the recorded encoder: {title}',
+                                         out / f'{stem}-estimators.png'))
+    return made
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        kinds = [k for k in args.estimators.split(',') if k]
+        bad = [k for k in kinds if k not in ESTIMATORS]
+        if bad:
+            raise CliError(f"unknown estimator {bad[0]!r}: choose among {', '.join(ESTIMATORS)}")
+        limits = None
+        if args.check is not None:
+            try:
+                limits = yaml.safe_load(args.check.read_text())
+            except OSError as exc:
+                raise CliError(f'cannot read limits {args.check}: {exc.strerror}') from None
+            except yaml.YAMLError:
+                raise CliError(f'limits {args.check} is not valid YAML') from None
+            if not isinstance(limits, dict):
+                raise CliError(f'limits {args.check} must map scenario names to limits')
+        reports = [analyze_bag(b, estimators=kinds) for b in args.bags]
+        if args.json:
+            for r in reports:
+                print(json.dumps(r.as_dict()))
+        else:
+            print('\n'.join(group_table(reports)))
+            for r in reports:
+                for kind, row in r.estimators.items():
+                    print(f'  {r.bag}: {kind:8s} RMS velocity error {row["rms_velocity_error"]:.3e} rad/s, '
+                          f'lag {row["lag_s"] * 1e3:.0f} ms')
+        if args.plot is not None:
+            for b, r in zip(args.bags, reports):
+                for path in plot_bag(b, r, args.plot):
+                    print(f'wrote {path}', file=sys.stderr)
+        if limits is not None:
+            broken = check_limits(reports, limits)
+            for line in broken:
+                print(f'{PROG}: limit broken: {line}', file=sys.stderr)
+            if broken:
+                return 1
+        return 0
+    except (CliError, BagError) as exc:
+        fail(PROG, str(exc))
+    except KeyboardInterrupt:
+        fail(PROG, 'interrupted', 130)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,134 @@
+"""tsm-replay: republish a recorded bag with its original timing, into live nodes.
+
+    tsm-replay BAG [--rate R] [--topics T ...] [--loop] [--clock] [--wait-for ROLE ...]
+
+Messages go out undeserialized, in log-time order, each at its recorded time scaled by
+``1/rate``. ``--clock`` publishes /clock = the recorded sample time before the messages
+of each sample, so nodes on ``use_sim_time`` follow the bag (the bag's own /clock is then
+not replayed). ``--wait-for`` holds the start until those roles announce on /tsm/ready
+and every replayed topic has a subscriber, so nothing is sent into the void.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tsm_msgs_py import contract as c
+from tsm_tools.bag import BagError, scan_bag
+from tsm_tools.cli import CliError, fail
+
+PROG = 'tsm-replay'
+
+
+def load_messages(bag: Path, topics: list[str] | None) -> tuple[list[tuple[int, str, bytes]], dict[str, str]]:
+    from tsm_tools.mcap_scan import message_bytes
+    s = scan_bag(bag)
+    types = {ch.topic: ch.schema_name for ch in s.channels.values()}
+    if topics:
+        missing = [t for t in topics if t not in types]
+        if missing:
+            raise CliError(f"{bag}: no topic {missing[0]} (it has {', '.join(sorted(types))})")
+    rank = {t.name: i for i, t in enumerate(c.TOPICS)}
+    out = []
+    for cid, ch in s.channels.items():
+        if topics and ch.topic not in topics:
+            continue
+        for part in s.parts.get(cid, []):
+            for i in range(part.log_time.size):
+                out.append((int(part.log_time[i]), ch.topic, message_bytes(part, i)))
+    out.sort(key=lambda m: (m[0], rank.get(m[1], 99)))
+    return out, types
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p.add_argument('bag', type=Path)
+    p.add_argument('--rate', type=float, default=1.0, help='speed factor (2: twice as fast)')
+    p.add_argument('--topics', nargs='+', help='replay only these topics')
+    p.add_argument('--loop', action='store_true', help='start over at the end, until stopped')
+    p.add_argument('--clock', action='store_true', help='publish /clock at each recorded sample time')
+    p.add_argument('--wait-for', nargs='*', default=[], metavar='ROLE',
+                   help=f"roles to wait for on /tsm/ready ({', '.join(c.ROLES)})")
+    p.add_argument('--start-timeout', type=float, default=60.0)
+    args = p.parse_args(argv)
+    try:
+        if not args.rate > 0:
+            raise CliError(f'--rate must be > 0 (got {args.rate})')
+        bad = [r for r in args.wait_for if r not in c.ROLES]
+        if bad:
+            raise CliError(f"--wait-for: unknown role {bad[0]!r} (roles: {', '.join(c.ROLES)})")
+        topics = args.topics
+        messages, types = load_messages(args.bag, topics)
+        if args.clock:
+            messages = [m for m in messages if m[1] != c.CLOCK]
+        if not messages:
+            raise CliError(f'{args.bag}: nothing to replay')
+        return replay(messages, types, args)
+    except (CliError, BagError) as exc:
+        fail(PROG, str(exc))
+    except KeyboardInterrupt:
+        return 0
+
+
+def replay(messages, types, args) -> int:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+    rclpy.init()
+    node = rclpy.create_node('tsm_replay')
+    try:
+        qos = c.qos_profile()
+        pubs = {t: node.create_publisher(c.message_class(types[t]), t, qos)
+                for t in sorted({m[1] for m in messages})}
+        clock_pub = node.create_publisher(c.message_class(c.CLOCK_TYPE), c.CLOCK, qos) if args.clock else None
+        heard: set[str] = set()
+        ready_qos = QoSProfile(depth=len(c.ROLES), reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(String, c.READY, lambda m: heard.add(m.data), ready_qos)
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        deadline = time.monotonic() + args.start_timeout
+        while args.wait_for and not (heard >= set(args.wait_for) and
+                                     all(p.get_subscription_count() for p in pubs.values())):
+            if time.monotonic() > deadline:
+                raise CliError(f"peers {', '.join(sorted(set(args.wait_for) - heard)) or '(subscribers)'} "
+                               f'not ready within {args.start_timeout:g} s')
+            ex.spin_once(timeout_sec=0.05)
+        stamps = np.array([m[0] for m in messages], dtype=np.int64)
+        first = int(stamps[0])
+        sent = 0
+        while True:
+            t0 = time.monotonic()
+            last_clock = None
+            for log_time, topic, raw in messages:
+                target = t0 + (log_time - first) / 1e9 / args.rate
+                delay = target - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                if clock_pub is not None and log_time != last_clock:
+                    clock_pub.publish(c.clock(log_time))
+                    last_clock = log_time
+                pubs[topic].publish(raw)
+                sent += 1
+            if not args.loop:
+                break
+        from rclpy.duration import Duration
+        for pub in [*pubs.values(), *([clock_pub] if clock_pub else [])]:
+            pub.wait_for_all_acked(Duration(seconds=5.0))   # reliable: delivered before we go
+        print(f'replayed {sent} messages from {args.bag}', flush=True)
+        return 0
+    except CliError as exc:
+        fail(PROG, str(exc))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
