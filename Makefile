@@ -23,7 +23,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py
-	$(PY) benchmarks/graph_speed.py
+	$(PY) benchmarks/graph_speed.py --realtime 120
+	$(PY) benchmarks/soak.py --duration 3600
+	$(PY) benchmarks/analysis_speed.py
 
 clean:
 	rm -rf $(VENV) ros2_ws/build ros2_ws/install ros2_ws/log

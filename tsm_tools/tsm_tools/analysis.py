@@ -129,7 +129,7 @@ def compare_estimators(bag: Path, kinds: Sequence[str], *, period: float, scanne
 
 def group_table(reports: Sequence[BagReport]) -> list[str]:
     """The Table I analogue: one row per bag, a mean ± spread row per scenario, the paper beside."""
-    lines = [f"{'scenario':18s} {'seed':>4s} {'MSE encoder':>12s} {'MSE truth':>11s} {'max |e|':>9s} "
+    lines = [f"{'scenario':24s} {'seed':>4s} {'MSE encoder':>12s} {'MSE truth':>11s} {'max |e|':>9s} "
              f"{'RMS u':>8s} {'sat':>4s} {'late':>5s}   {'paper (trial = seed)':>20s}"]
     by: dict[str, list[BagReport]] = {}
     for r in reports:
@@ -140,13 +140,13 @@ def group_table(reports: Sequence[BagReport]) -> list[str]:
             trial = _int(r.seed)
             ref = paper[trial - 1] if 1 <= trial <= len(paper) else (paper[0] if len(paper) == 1 else None)
             late = '-' if r.late_commands is None else str(r.late_commands)
-            lines.append(f'{scen:18s} {r.seed:>4s} {r.mse_encoder:12.4e} {r.mse_truth:11.4e} '
+            lines.append(f'{scen:24s} {r.seed:>4s} {r.mse_encoder:12.4e} {r.mse_truth:11.4e} '
                          f'{r.max_abs_error:9.4f} {r.rms_torque:8.4f} {r.saturations:4d} {late:>5s}   '
                          f"{'' if ref is None else f'{ref:.4e}':>20s}")
         vals = np.array([r.mse_encoder for r in rows])
         spread = float(np.std(vals, ddof=1)) if vals.size > 1 else 0.0
         pmean = f'{np.mean(paper):.4e} ± {np.std(paper, ddof=1) if len(paper) > 1 else 0:.1e}' if paper else ''
-        lines.append(f"{scen + ' mean':18s} {len(rows):>4d} {vals.mean():12.4e} ± {spread:.1e}"
+        lines.append(f"{scen + ' mean':24s} {len(rows):>4d} {vals.mean():12.4e} ± {spread:.1e}"
                      f"{'':>32s}{pmean:>23s}")
     return lines
 
