@@ -25,6 +25,7 @@ setup(
             'tsm-analyze = tsm_tools.analyze_cli:main',
             'tsm-bag-info = tsm_tools.bag_info_cli:main',
             'tsm-replay = tsm_tools.replay:main',
+            'tsm-bag-recover = tsm_tools.recover_cli:main',
             'recorder_node = tsm_tools.recorder_node:main',
         ],
     },

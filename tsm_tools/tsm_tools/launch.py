@@ -112,6 +112,10 @@ class RunFailed(Exception):
     """A node died or the run could not complete; the message names the node."""
 
 
+class Interrupted(Exception):
+    """SIGINT or SIGTERM stopped the run; the bag holds every sample up to the stop."""
+
+
 def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path,
                     extra: dict) -> dict:
     """The ROS 2 parameter file of the run, one section per node."""
@@ -121,7 +125,7 @@ def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path
     sections = {
         'tsm_plant': merge(scenario.node_parameters.get('tsm_plant', {}),
                            {'seed': scenario.plant.seed, 'mode': mode, 'duration': duration,
-                            'peers': peers}),
+                            'peers': peers, 'progress_every': 10}),
         'tsm_estimator': merge(scenario.node_parameters.get('tsm_estimator', {}),
                                {'peers': peers, 'use_sim_time': lockstep}),
         'tsm_controller': merge(scenario.node_parameters.get('tsm_controller', {}),
@@ -259,7 +263,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
             bar.update(k * scenario.plant.period, wall)
             time.sleep(0.05)
     except KeyboardInterrupt:
-        interrupted = 'interrupted'
+        interrupted = True
     finally:
         bar.close()
         # Stop the producers first, then the recorder, so the bag is finalized last.
@@ -271,13 +275,15 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
             for n in graph.nodes.values():
                 (keep_logs / n.log.name).write_text(n.log.read_text(errors='replace'))
     wall = time.monotonic() - t_start
+    reached = graph.progress[0] * scenario.plant.period
     if failed is not None:
         code = failed.proc.returncode
         how = f'exited with code {code}' if code >= 0 else f'was killed by signal {-code}'
-        raise RunFailed(f'node {failed.name} {how}; the other nodes were stopped and the bag '
-                        f'{bag} finalized\n  last lines of {failed.name}:\n{failed.tail()}')
+        raise RunFailed(f'node {failed.name} {how} (the plant had reached t = {reached:.2f} s); '
+                        f'the other nodes were stopped and the bag {bag} finalized'
+                        f'\n  last lines of {failed.name}:\n{failed.tail()}')
     if interrupted:
-        raise KeyboardInterrupt
+        raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, bag {bag} finalized')
     data = tracking(bag)
     return RunResult(bag=bag, scenario=scenario.name, seed=scenario.plant.seed, mode=mode,
                      duration_s=duration, wall_s=wall, mse_encoder=mse(data['y_enc'], data['y_r']),
@@ -326,7 +332,14 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    received: list[int] = []
+
+    def on_signal(signum, _frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
     try:
         if args.duration is not None and not args.duration > 0:
             raise CliError(f'--duration must be > 0 (got {args.duration})')
@@ -351,8 +364,10 @@ def main(argv: list[str] | None = None) -> int:
         fail(PROG, str(exc))
     except RunFailed as exc:
         fail(PROG, str(exc), 1)
+    except Interrupted as exc:
+        fail(PROG, str(exc), 128 + (received[0] if received else signal.SIGINT))
     except KeyboardInterrupt:
-        fail(PROG, 'interrupted: nodes stopped, bag finalized', 130)
+        fail(PROG, 'interrupted', 128 + (received[0] if received else signal.SIGINT))
 
 
 def print_result(r: RunResult, scenario: Scenario, *, as_json: bool) -> None:

@@ -54,6 +54,7 @@ class Scan:
     channels: dict[int, Channel] = field(default_factory=dict)
     parts: dict[int, list[Part]] = field(default_factory=dict)
     truncated: bool = False
+    finished: bool = False
     complete_chunks: int = 0
 
     def topic_parts(self, topic: str) -> list[Part]:
@@ -193,12 +194,13 @@ def scan(path: Path) -> Scan:
                 _add(out, data, {cid: [(log, pos + MESSAGE_HEADER, length - 22)]})
         elif op in (OP_DATA_END, OP_FOOTER):
             flush()
+            out.finished = True
             break
         else:
             flush()
         pos += 9 + length
-    else:
-        out.truncated = out.truncated or pos != end
+    if not out.finished:
+        out.truncated = True     # no data-end record: the writer never closed the file
     if pending is not None:
         # A chunk whose message index never got written: only its records can tell.
         if not indexes:

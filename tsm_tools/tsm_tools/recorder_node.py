@@ -13,13 +13,13 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.node_support import (
     ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for)
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
+from tsm_tools.bag_writer import BagWriter
 
 _STAMP = struct.Struct('<iI')
 
@@ -58,9 +58,8 @@ class RecorderNode(TsmNode):
             assert isinstance(custom, dict)
         except (ValueError, AssertionError):
             raise ParameterError('parameter metadata is invalid: must be a JSON object') from None
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        for key, value in custom.items():
-            self.writer.set_custom_data(str(key), value if isinstance(value, str) else json.dumps(value))
+        self.writer = BagWriter(path, custom={
+            str(k): v if isinstance(v, str) else json.dumps(v) for k, v in custom.items()})
         path.parent.mkdir(parents=True, exist_ok=True)
         self.writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)

@@ -1,0 +1,110 @@
+"""Shutdown never loses recorded data: SIGINT/SIGTERM to tsm-launch, SIGKILL of the recorder."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+
+from graph_helpers import BIN, children, reap, tsm, wait_for
+from tsm_msgs_py import contract as c
+from tsm_tools.mcap_scan import message_bytes, scan
+
+
+def start(bag, tmp_path, seconds=600):
+    return subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '4',
+                             '--duration', str(seconds), '--bag', str(bag), '--no-progress'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+
+
+def mcap_size(bag):
+    f = next(bag.glob('*.mcap'), None)
+    return f.stat().st_size if f else 0
+
+
+def stamps_by_topic(bag):
+    s = scan(next(bag.glob('*.mcap')))
+    return {ch.topic: np.sort(np.concatenate([p.log_time for p in s.parts.get(cid, [])]))
+            for cid, ch in s.channels.items()}
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
+    bag = tmp_path / 'run'
+    proc = start(bag, tmp_path)
+    try:
+        wait_for(lambda: mcap_size(bag) > 1_000_000, 120, 'recording')
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        reap(proc)
+    assert proc.returncode == 128 + sig, err
+    assert 'bag' in err and 'finalized' in err and len(err.strip().splitlines()) == 1
+    assert (bag / 'metadata.yaml').is_file()
+    out = tsm('tsm-analyze', str(bag), '--json')
+    assert out.returncode == 0, out.stderr
+    stamps = stamps_by_topic(bag)
+    assert set(stamps) == set(c.SAMPLE_TOPICS)
+    k = min(s.size for s in stamps.values())
+    assert k > 500
+    for topic, s in stamps.items():
+        # Every sample up to the stop, no gap; the sample in flight may be partial.
+        assert s.size - k <= 1, topic
+        assert np.array_equal(s[:k], np.arange(k, dtype=np.int64) * 10_000_000), topic
+    # No node is left behind.
+    assert not children(proc.pid)
+
+
+def test_sigkill_of_the_recorder_then_recover(tmp_path):
+    bag = tmp_path / 'killed'
+    proc = start(bag, tmp_path)
+    try:
+        wait_for(lambda: mcap_size(bag) > 3_000_000, 180, 'recording')
+        rec = [pid for pid, cmd in children(proc.pid).items() if 'recorder_node' in cmd]
+        assert rec
+        os.kill(rec[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        reap(proc)
+    assert proc.returncode == 1 and 'tsm_recorder' in err.splitlines()[0] and 'signal 9' in err
+    reached = float(re.search(r'reached t = ([0-9.]+) s', err).group(1))
+    assert not (bag / 'metadata.yaml').exists()
+    # The damaged bag is refused in one line, pointing at the recovery tool.
+    out = tsm('tsm-analyze', str(bag))
+    assert out.returncode == 2 and 'tsm-bag-recover' in out.stderr
+    rec_bag = tmp_path / 'recovered'
+    out = tsm('tsm-bag-recover', str(bag), '--out', str(rec_bag))
+    assert out.returncode == 0, out.stderr
+    out = tsm('tsm-analyze', str(rec_bag), '--json')
+    assert out.returncode == 0, out.stderr
+    # At least 95 % of the samples recorded before the kill come back, on every topic.
+    stamps = stamps_by_topic(rec_bag)
+    samples_before_kill = int(round(reached / 0.01))
+    for topic, s in stamps.items():
+        assert s.size >= 0.95 * samples_before_kill, (topic, s.size, samples_before_kill)
+    # Byte-identical: the recovered messages are the damaged file's complete records,
+    # read independently with the mcap library's streaming reader.
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Message, Channel
+    originals, topics = {}, {}
+    with next(bag.glob('*.mcap')).open('rb') as fh:
+        try:
+            for record in StreamReader(fh, skip_magic=False).records:
+                if isinstance(record, Channel):
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message):
+                    originals[(topics[record.channel_id], record.log_time)] = record.data
+        except Exception:
+            pass   # the cut-off tail
+    recovered = {}
+    s = scan(next(rec_bag.glob('*.mcap')))
+    for cid, ch in s.channels.items():
+        for part in s.parts[cid]:
+            for i in range(part.log_time.size):
+                recovered[(ch.topic, int(part.log_time[i]))] = message_bytes(part, i)
+    assert recovered and set(recovered) <= set(originals)
+    assert all(recovered[key] == originals[key] for key in recovered)
