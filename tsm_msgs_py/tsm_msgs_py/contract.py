@@ -102,9 +102,9 @@ def publishers_of(topic: str, peers: Sequence[str]) -> int:
     return sum(1 for role in peers if topic in PUBLISHES[role])
 
 
-# QoS: reliable, volatile, keep-last. Depth 100 (1 s at 100 Hz) so a slow reader never
-# loses a sample in lockstep, where the writer waits for the loop to close anyway.
-QOS_DEPTH = 100
+# QoS: reliable, volatile, keep-last. Depth 1000 (10 s of samples) so a reader that falls
+# behind (a recorder on a loaded machine, at 10x real time) loses no sample.
+QOS_DEPTH = 1000
 
 
 def qos_profile() -> Any:

@@ -189,11 +189,26 @@ def make_executor():
     return EventsExecutor()
 
 
-def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None) -> int:
-    """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM."""
+def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
+             *, drain: float = 0.0) -> int:
+    """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
+
+    With ``drain`` > 0 the node handles SIGINT/SIGTERM itself: it keeps taking messages
+    until none has come for ``drain`` seconds (at most ten times that), then closes. The
+    recorder uses it so that what its peers sent before they stopped is in the bag.
+    """
     node = None
+    stop: list[float] = []
     try:
-        rclpy.init(args=args)
+        if drain > 0:
+            import signal
+            import time
+            from rclpy.signals import SignalHandlerOptions
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, lambda *_: stop.append(time.monotonic()))
+        else:
+            rclpy.init(args=args)
     except Exception as exc:  # rcl refuses the command line or the parameter file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f'{prog}: error: {first}', file=sys.stderr)
@@ -210,7 +225,13 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
             profiler.enable()
         try:
             while rclpy.ok() and not node.done:
-                executor.spin_once(timeout_sec=0.1)
+                executor.spin_once(timeout_sec=0.05 if stop else 0.1)
+                if stop:
+                    import time
+                    now = time.monotonic()
+                    quiet = now - max(stop[0], getattr(node, 'last_message', 0.0))
+                    if quiet > drain or now - stop[0] > 10 * drain:
+                        break
         finally:
             if profiler is not None:
                 profiler.disable()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import struct
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,6 +77,7 @@ class RecorderNode(TsmNode):
                                            self._writer_for(topic.name, conn), qos, raw=True)
             self.gate.subscriptions[topic.name] = sub
         self.closed = False
+        self.last_message = 0.0
 
     def _writer_for(self, topic: str, conn):
         write, counts, expected = self.writer.write, self.counts, self.params.expected_samples
@@ -85,6 +87,7 @@ class RecorderNode(TsmNode):
                 return
             write(conn, stamp_ns(raw), raw)
             counts[topic] += 1
+            self.last_message = time.monotonic()
             if expected and counts[topic] == expected and all(
                     counts[t] >= expected for t in self.expected_topics):
                 self.get_logger().info(f'{expected} samples on every topic: finalizing')
@@ -99,7 +102,7 @@ class RecorderNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_recorder', RecorderNode, args)
+    return main_for('tsm_recorder', RecorderNode, args, drain=0.3)
 
 
 if __name__ == '__main__':
