@@ -1,30 +1,32 @@
-"""Node parameters: declared from the specs, refused at start-up and through set_parameters."""
+"""Every declared node parameter: refused with a wrong type or out of range, at start-up and
+through set_parameters. The cases come from the parameters a live node declares, so a new
+parameter is covered without touching this file."""
 
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
+import rclpy.node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from tsm_controller.controller_node import ControllerNode  # noqa: E402
-from tsm_controller.config import ControllerConfig  # noqa: E402
-from tsm_estimator.config import EstimatorConfig  # noqa: E402
 from tsm_estimator.estimator_node import EstimatorNode  # noqa: E402
-from tsm_msgs_py.params import iter_specs  # noqa: E402
-from tsm_plant.plant import PlantParams  # noqa: E402
+from tsm_msgs_py.params import ParameterError  # noqa: E402
 from tsm_plant.plant_node import PlantNode  # noqa: E402
 from tsm_tools.launch import Domain  # noqa: E402
+from tsm_tools.recorder_node import RecorderNode  # noqa: E402
 
-NODES = {'controller': (ControllerNode, ControllerConfig), 'estimator': (EstimatorNode, EstimatorConfig),
-         'plant': (PlantNode, PlantParams)}
+NODES = {'controller': ControllerNode, 'estimator': EstimatorNode, 'plant': PlantNode,
+         'recorder': RecorderNode}
+GENERIC = {'use_sim_time', 'start_type_description_service', 'peers', 'topics'}  # rclpy's own, and lists
 
 
 @pytest.fixture(scope='module')
 def ros(tmp_path_factory):
-    import os
     os.environ.setdefault('ROS_LOG_DIR', str(tmp_path_factory.mktemp('ros-log')))
     domain = Domain()
     ctx = rclpy.context.Context()
@@ -34,52 +36,106 @@ def ros(tmp_path_factory):
     domain.release()
 
 
-def make(ros, kind):
-    cls = NODES[kind][0]
-    import rclpy.node
+def make(ctx, kind, overrides=(), tmp=None):
     orig = rclpy.node.Node.__init__
 
     def init(self, name, **kw):
-        orig(self, name, context=ros, **kw)
+        orig(self, name, context=ctx, parameter_overrides=list(overrides), **kw)
 
     rclpy.node.Node.__init__ = init
     try:
-        return cls()
+        if kind == 'recorder' and not any(p.name == 'bag' for p in overrides):
+            import tempfile
+            bag = os.path.join(tempfile.mkdtemp(), 'bag')
+            rclpy.node.Node.__init__ = lambda self, name, **kw: orig(
+                self, name, context=ctx, parameter_overrides=[Parameter('bag', value=bag), *overrides], **kw)
+        return NODES[kind]()
     finally:
         rclpy.node.Node.__init__ = orig
 
 
-def wrong_values(f):
-    d = f.default
-    if isinstance(d, bool):
-        return [1.5]
-    if isinstance(d, str):
-        return [2.0]
-    rng = f.metadata['range']
-    out = ['text', math.nan] if isinstance(d, float) else ['text', 0.5]
-    if rng.low is not None:
-        out.append(rng.low - 1.0 if not rng.low_open else rng.low)
-    if rng.high is not None:
-        out.append(rng.high + 1.0 if not rng.high_open else rng.high)
+def declared(ctx):
+    """(kind, name, spec) for every parameter each node declares, but the generic ones."""
+    out = []
+    for kind in NODES:
+        node = make(ctx, kind)
+        try:
+            names = set(node._parameters) - GENERIC
+            specs = node.__dict__.get('tsm_parameter_specs', {})
+            missing = names - set(specs)
+            assert not missing, f'{kind} declares parameters without a spec: {missing}'
+            out += [(kind, n, specs[n]) for n in sorted(names)]
+        finally:
+            if hasattr(node, 'close'):
+                node.close()
+            node.destroy_node()
     return out
 
 
-CASES = [(kind, name, f) for kind, (_, cls) in NODES.items() for name, f in iter_specs(cls)]
+def wrong_type(f):
+    if isinstance(f.default, (bool, str)):
+        return 2.5
+    return 'text'
 
 
-@pytest.mark.parametrize('kind,name,f', CASES, ids=[f'{k}:{n}' for k, n, _ in CASES])
-def test_set_parameters_refuses_bad_values_and_keeps_the_old_one(ros, kind, name, f):
+def out_of_range(f):
+    d = f.default
+    if isinstance(d, bool):
+        return None
+    if isinstance(d, str):
+        return 'no-such-choice' if f.metadata['choices'] else None
+    rng = f.metadata['range']
+    if rng.low is not None:
+        v = rng.low if rng.low_open else rng.low - 1
+    elif rng.high is not None:
+        v = rng.high if rng.high_open else rng.high + 1
+    else:
+        return math.nan if isinstance(d, float) else None
+    return int(v) if isinstance(d, int) else float(v)
+
+
+def pytest_generate_tests(metafunc):
+    if 'case' in metafunc.fixturenames:
+        ctx = rclpy.context.Context()
+        domain = Domain()
+        rclpy.init(context=ctx, domain_id=domain.id)
+        try:
+            cases = declared(ctx)
+        finally:
+            rclpy.shutdown(context=ctx)
+            domain.release()
+        metafunc.parametrize('case', cases, ids=[f'{k}:{n}' for k, n, _ in cases])
+
+
+def test_every_node_parameter_has_a_spec(ros):
+    assert len(declared(ros)) > 60
+
+
+def test_bad_value_at_start_up_is_refused_by_name(ros, case):
+    kind, name, f = case
+    for value in (wrong_type(f), out_of_range(f)):
+        if value is None:
+            continue
+        with pytest.raises(ParameterError, match=rf'parameter {name}\b.*(invalid|must)'):
+            node = make(ros, kind, [Parameter(name, value=value)])
+            node.destroy_node()
+
+
+def test_bad_value_through_set_parameters_keeps_the_old_one(ros, case):
+    kind, name, f = case
     node = make(ros, kind)
     try:
         before = node.get_parameter(name).value
-        for value in wrong_values(f):
-            if isinstance(value, float) and isinstance(f.default, int) and value.is_integer():
-                value = int(value)
+        for value in (wrong_type(f), out_of_range(f)):
+            if value is None:
+                continue
             result = node.set_parameters([Parameter(name, value=value)])[0]
             assert not result.successful, (name, value)
             assert name in result.reason
             assert node.get_parameter(name).value == before
     finally:
+        if hasattr(node, 'close'):
+            node.close()
         node.destroy_node()
 
 
@@ -92,5 +148,15 @@ def test_accepted_change_reaches_the_controller(ros):
         result = node.set_parameters([Parameter('adaptive_backstepping.m_min', value=2.0)])[0]
         assert not result.successful and 'm_min' in result.reason
         assert node.controller.params.m_min == 0.0
+    finally:
+        node.destroy_node()
+
+
+def test_accepted_change_reaches_the_plant(ros):
+    node = make(ros, 'plant')
+    try:
+        assert node.set_parameters([Parameter('friction.k_zeta', value=0.2)])[0].successful
+        assert node.plant.params.friction.k_zeta == 0.2
+        assert not node.set_parameters([Parameter('period', value=0.02)])[0].successful
     finally:
         node.destroy_node()

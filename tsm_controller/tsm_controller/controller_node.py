@@ -1,11 +1,17 @@
 """The controller node: /tsm/estimate → control law → /tsm/command, plus reference and internals.
 
 Reacts to each estimate; the command, reference and controller state carry its stamp.
+
+Watchdog: when no fresh estimate has come for ``watchdog.periods`` control periods, the
+node commands zero torque, warns once, counts the event and reports it on /diagnostics;
+it resumes with the first fresh estimate. Time is the sample clock: /clock in lockstep
+(the plant keeps stepping on its command time-out), a steady wall clock in realtime.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 
 from sensor_msgs.msg import JointState
 
@@ -14,7 +20,9 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_estimator.velocity_estimator import Estimate
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for
+from tsm_msgs_py.node_support import (
+    InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
+from tsm_controller.watchdog import WatchdogParams
 
 
 class ControllerNode(TsmNode):
@@ -27,11 +35,53 @@ class ControllerNode(TsmNode):
         qos = c.qos_profile()
         self.pubs = {t: self.create_publisher(JointState, t, qos)
                      for t in (c.COMMAND, c.REFERENCE, c.CONTROLLER_STATE)}
+        self.watchdog = ParameterGroup(self, WatchdogParams, prefix='watchdog.',
+                                       on_change=self._set_watchdog).value
         self.sub = self.create_subscription(JointState, c.ESTIMATE, self.on_estimate, qos)
+        self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.DIAGNOSTICS, qos)
+        self.pubs[c.DIAGNOSTICS] = self.diag
         self.gate = ReadyGate(self, c.CONTROLLER, peers)
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.ESTIMATE] = self.sub
-        self.rejected = 0
+        self.guard = InputGuard(self, 'estimate', self.diag)
+        self.period_ns = c.sample_ns(1, self.config.period)
+        self.last_ns: int | None = None       # stamp of the last accepted estimate
+        self.last_wall = 0.0
+        self.tripped = False
+        self.trips = 0
+        if self.get_parameter('use_sim_time').value:
+            from rosgraph_msgs.msg import Clock
+            self.create_subscription(Clock, c.CLOCK, self.on_clock, qos)
+        else:
+            from rclpy.clock import Clock as RosClock, ClockType
+            self.create_timer(self.config.period, self.on_wall_tick,
+                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
+
+    def _set_watchdog(self, params: WatchdogParams) -> None:
+        self.watchdog = params
+
+    # -- watchdog ---------------------------------------------------------------------
+    def on_clock(self, msg) -> None:
+        now = c.stamp_to_ns(msg.clock)
+        n = self.watchdog.periods
+        if n and self.last_ns is not None and now - self.last_ns >= n * self.period_ns:
+            self.trip(now)
+
+    def on_wall_tick(self) -> None:
+        n = self.watchdog.periods
+        if n and self.last_ns is not None and time.monotonic() - self.last_wall >= n * self.config.period:
+            late = int((time.monotonic() - self.last_wall) / self.config.period)
+            self.trip(self.last_ns + late * self.period_ns)
+
+    def trip(self, stamp_ns: int) -> None:
+        if not self.tripped:
+            self.tripped = True
+            self.trips += 1
+            self.get_logger().warning(f'watchdog: no fresh estimate for {self.watchdog.periods} '
+                                      'periods, commanding zero torque')
+            self.diag.publish(c.diagnostic(stamp_ns, self.get_name(), 2, 'watchdog tripped: zero torque',
+                                           {'trips': self.trips, 'last_estimate_ns': self.last_ns}))
+        self.pubs[c.COMMAND].publish(c.joint_state(stamp_ns, c.COMMAND_NAMES, effort=(0.0,)))
 
     def reconfigure(self, config: ControllerConfig) -> None:
         """New gains take effect on the next sample; adaptive states are kept."""
@@ -43,15 +93,23 @@ class ControllerNode(TsmNode):
         self.config = config
 
     def on_estimate(self, msg: JointState) -> None:
+        ns = c.stamp_to_ns(msg.header.stamp)
         try:
             pos = c.fields(msg, c.ESTIMATE_NAMES, 'position')
             vel = c.fields(msg, c.ESTIMATE_NAMES, 'velocity')
             acc = c.fields(msg, c.ESTIMATE_NAMES, 'effort')
         except c.ContractError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'estimate rejected: {exc}', once=True)
+            self.guard.reject(exc.kind, str(exc), ns)
             return
-        ns = c.stamp_to_ns(msg.header.stamp)
+        if self.last_ns is not None and ns <= self.last_ns:
+            self.guard.reject('stamp', f'stamp {ns} ns is not after {self.last_ns} ns', ns)
+            return
+        self.last_ns, self.last_wall = ns, time.monotonic()
+        if self.tripped:
+            self.tripped = False
+            self.get_logger().info('watchdog: estimates are back, control resumed')
+            self.diag.publish(c.diagnostic(ns, self.get_name(), 0, 'watchdog cleared: control resumed',
+                                           {'trips': self.trips}))
         ref = self.reference.sample(ns / 1e9)
         fb = Feedback(actuator=Estimate(pos[0], vel[0], acc[0]), joint=Estimate(pos[1], vel[1], acc[1]))
         u = self.controller.update(ref, fb)

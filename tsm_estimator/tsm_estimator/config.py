@@ -16,6 +16,9 @@ class EstimatorConfig(ParamGroup):
     tilli: TilliParams = field(default_factory=TilliParams)
     euler: EulerParams = field(default_factory=EulerParams)
     lowpass: LowPassParams = field(default_factory=LowPassParams)
+    max_speed: float = spec(50.0, low=0.0, low_open=True,
+                            doc='fastest physically possible joint speed [rad/s]: a larger '
+                                'jump between two encoder samples is refused')
 
     @property
     def period(self) -> float:

@@ -11,7 +11,8 @@ from sensor_msgs.msg import JointState
 
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for
+from tsm_msgs_py.node_support import (
+    InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 
 
 class EstimatorNode(TsmNode):
@@ -23,10 +24,13 @@ class EstimatorNode(TsmNode):
         qos = c.qos_profile()
         self.pub = self.create_publisher(JointState, c.ESTIMATE, qos)
         self.sub = self.create_subscription(JointState, c.ENCODERS, self.on_encoders, qos)
+        self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.DIAGNOSTICS, qos)
         self.gate = ReadyGate(self, c.ESTIMATOR, peers)
-        self.gate.publishers[c.ESTIMATE] = self.pub
+        self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
         self.gate.subscriptions[c.ENCODERS] = self.sub
-        self.rejected = 0
+        self.guard = InputGuard(self, 'encoder message', self.diag)
+        self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
+        self.count_step = 2 * 3.141592653589793 / (4 * self.config.tilli.cpr)
 
     def reconfigure(self, config: EstimatorConfig) -> None:
         """New estimator parameters take effect on the next sample, state kept."""
@@ -35,14 +39,23 @@ class EstimatorNode(TsmNode):
         self.config = config
 
     def on_encoders(self, msg: JointState) -> None:
+        ns = c.stamp_to_ns(msg.header.stamp)
         try:
             x_a, x_j = c.fields(msg, c.ENCODER_NAMES, 'position')
         except c.ContractError as exc:
-            self.rejected += 1
-            self.get_logger().warning(f'encoder message rejected: {exc}', once=True)
+            self.guard.reject(exc.kind, str(exc), ns)
             return
+        if self.last is not None:
+            t_last, a_last, j_last = self.last
+            if ns <= t_last:
+                self.guard.reject('stamp', f'stamp {ns} ns is not after {t_last} ns', ns)
+                return
+            reach = self.config.max_speed * (ns - t_last) / 1e9 + 2 * self.count_step
+            if abs(x_a - a_last) > reach or abs(x_j - j_last) > reach:
+                self.guard.reject('jump', f'encoder jump larger than {reach:.4g} rad in one sample', ns)
+                return
+        self.last = (ns, x_a, x_j)
         a, j = self.actuator.update(x_a), self.joint.update(x_j)
-        ns = c.stamp_to_ns(msg.header.stamp)
         self.pub.publish(c.joint_state(
             ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
             velocity=(a.velocity, j.velocity), effort=(a.acceleration, j.acceleration)))

@@ -39,9 +39,11 @@ REFERENCE = '/tsm/reference'
 COMMAND = '/tsm/command'
 CONTROLLER_STATE = '/tsm/controller/state'
 PLANT_STATE = '/tsm/plant/state'
+DIAGNOSTICS = '/diagnostics'
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+DIAGNOSTIC_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 
 ENCODER_NAMES = ('actuator', 'joint')
 LOADCELL_NAMES = ('tendon_1', 'tendon_2')
@@ -72,6 +74,14 @@ TOPICS: tuple[Topic, ...] = (
     Topic(PLANT_STATE, JOINT_STATE, 'plant internals (friction state, fault counters)'),
 )
 SAMPLE_TOPICS = tuple(t.name for t in TOPICS)  # one message per sample on each, in lockstep
+# Events, not samples: watchdog trips, command time-outs, rejected input (with counts).
+EVENT_TOPICS = (Topic(DIAGNOSTICS, DIAGNOSTIC_TYPE, 'safety events of every node'),)
+ALL_TOPICS = TOPICS + EVENT_TOPICS
+
+# The layout of each JointState topic (names in order); anything else is malformed.
+NAMES = {ENCODERS: ENCODER_NAMES, LOADCELLS: LOADCELL_NAMES, TRUTH: TRUTH_NAMES,
+         ESTIMATE: ESTIMATE_NAMES, REFERENCE: REFERENCE_NAMES, COMMAND: COMMAND_NAMES,
+         PLANT_STATE: PLANT_STATE_NAMES}
 
 # Who publishes and who subscribes what: a node is ready when each of its publishers
 # reaches every peer that subscribes to it and each subscription sees its publisher.
@@ -80,16 +90,16 @@ ROLES = (PLANT, ESTIMATOR, CONTROLLER, RECORDER)
 NODE_NAMES = {PLANT: 'tsm_plant', ESTIMATOR: 'tsm_estimator', CONTROLLER: 'tsm_controller',
               RECORDER: 'tsm_recorder'}
 PUBLISHES = {
-    PLANT: (CLOCK, ENCODERS, LOADCELLS, TRUTH, PLANT_STATE),
-    ESTIMATOR: (ESTIMATE,),
-    CONTROLLER: (COMMAND, REFERENCE, CONTROLLER_STATE),
+    PLANT: (CLOCK, ENCODERS, LOADCELLS, TRUTH, PLANT_STATE, DIAGNOSTICS),
+    ESTIMATOR: (ESTIMATE, DIAGNOSTICS),
+    CONTROLLER: (COMMAND, REFERENCE, CONTROLLER_STATE, DIAGNOSTICS),
     RECORDER: (),
 }
 SUBSCRIBES = {
     PLANT: (COMMAND,),
     ESTIMATOR: (ENCODERS,),
     CONTROLLER: (ESTIMATE,),
-    RECORDER: SAMPLE_TOPICS,
+    RECORDER: SAMPLE_TOPICS + (DIAGNOSTICS,),
 }
 READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
 
@@ -122,6 +132,9 @@ def message_class(type_name: str) -> Any:
     if type_name == CLOCK_TYPE:
         from rosgraph_msgs.msg import Clock
         return Clock
+    if type_name == DIAGNOSTIC_TYPE:
+        from diagnostic_msgs.msg import DiagnosticArray
+        return DiagnosticArray
     raise KeyError(f'not a contract type: {type_name}')
 
 
@@ -154,17 +167,32 @@ def clock(stamp_ns: int) -> Any:
     return msg
 
 
+def diagnostic(stamp_ns: int, node: str, level: int, message: str, values: dict) -> Any:
+    """A one-status DiagnosticArray: ``level`` 0 OK, 1 WARN, 2 ERROR."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    msg = DiagnosticArray()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    status = DiagnosticStatus(level=bytes([level]), name=node, message=message, hardware_id='tsm')
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    msg.status = [status]
+    return msg
+
+
 class ContractError(ValueError):
-    """A message that does not follow the contract."""
+    """A message that does not follow the contract; ``kind`` names the defect."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
 
 
 def fields(msg: Any, names: Sequence[str], field: str) -> tuple[float, ...]:
     """Values of ``field`` in contract order; refuses wrong names, lengths and non-finite values."""
     if tuple(msg.name) != tuple(names):
-        raise ContractError(f'joint names {list(msg.name)} are not {list(names)}')
+        raise ContractError('names', f'joint names {list(msg.name)} are not {list(names)}')
     values = tuple(getattr(msg, field))
     if len(values) != len(names):
-        raise ContractError(f'{field} has {len(values)} values, expected {len(names)}')
+        raise ContractError('length', f'{field} has {len(values)} values, expected {len(names)}')
     if not all(math.isfinite(v) for v in values):
-        raise ContractError(f'{field} holds a non-finite value: {list(values)}')
+        raise ContractError('non-finite', f'{field} holds a non-finite value: {list(values)}')
     return values

@@ -70,6 +70,8 @@ class ParameterGroup:
                 raise ParameterError(f'parameter {full} = {raw!r} is invalid: must be {describe_field(f)}')
         self.value: G = build(cls, values, prefix=prefix)
         self._on_change = on_change
+        registry = node.__dict__.setdefault('tsm_parameter_specs', {})
+        registry.update({full: f for full, (_, f) in self.specs.items()})
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._applied)
 
@@ -177,20 +179,23 @@ class ReadyGate:
         return self.announced and self.heard >= set(self.peers.roles)
 
 
-def make_executor():
-    """The executor of every TSM node: rclpy's events executor unless TSM_EXECUTOR=single.
+def make_executor(kind: str | None = None):
+    """rclpy's events executor (the default of the loop's nodes) or the SingleThreadedExecutor.
 
-    The events executor dispatches from C++ and is about twice as fast as the
-    SingleThreadedExecutor on the lockstep loop (benchmarks/ring.py measures both).
+    The events executor dispatches from C++ and is about twice as fast on the lockstep
+    loop (benchmarks/ring.py measures both); TSM_EXECUTOR=single selects the other one.
+    The recorder always uses the SingleThreadedExecutor: under heavy load the events
+    executor was seen to stop serving some of its nine subscriptions, and a wait set
+    takes whatever is there.
     """
-    if os.environ.get('TSM_EXECUTOR', 'events') == 'single':
+    if (kind or os.environ.get('TSM_EXECUTOR', 'events')) == 'single':
         return SingleThreadedExecutor()
     from rclpy.experimental import EventsExecutor
     return EventsExecutor()
 
 
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
-             *, drain: float = 0.0) -> int:
+             *, drain: float = 0.0, executor: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
 
     With ``drain`` > 0 the node handles SIGINT/SIGTERM itself: it keeps taking messages
@@ -215,8 +220,8 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         return 2
     try:
         node = make_node()
-        executor = make_executor()
-        executor.add_node(node)
+        spinner = make_executor(executor)
+        spinner.add_node(node)
         profile_dir = os.environ.get('TSM_PROFILE_DIR')
         profiler = None
         if profile_dir:  # developer aid: cProfile of the spin loop, one file per node
@@ -225,7 +230,7 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
             profiler.enable()
         try:
             while rclpy.ok() and not node.done:
-                executor.spin_once(timeout_sec=0.05 if stop else 0.1)
+                spinner.spin_once(timeout_sec=0.05 if stop else 0.1)
                 if stop:
                     import time
                     now = time.monotonic()
@@ -247,6 +252,33 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+class InputGuard:
+    """Counts rejected input by kind; logs the first of each kind once; reports on /diagnostics.
+
+    A report goes out on the first rejection of each kind and then every 100th, so a
+    flood of bad messages cannot flood the log or the bag.
+    """
+
+    def __init__(self, node: Node, what: str, diagnostics: Any) -> None:
+        self.node, self.what, self._pub = node, what, diagnostics
+        self.counts: dict[str, int] = {}
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def reject(self, kind: str, detail: str, stamp_ns: int) -> None:
+        n = self.counts.get(kind, 0) + 1
+        self.counts[kind] = n
+        if n == 1:
+            self.node.get_logger().warning(f'{self.what} rejected ({kind}): {detail}; '
+                                           'further ones are counted, not logged')
+        if n == 1 or n % 100 == 0:
+            self._pub.publish(contract.diagnostic(
+                stamp_ns, self.node.get_name(), 1, f'{self.what} rejected: {kind}',
+                {f'rejected_{k}': v for k, v in self.counts.items()}))
 
 
 class TsmNode(Node):

@@ -4,27 +4,27 @@ lockstep (default): the plant owns time. Sample k: publish /clock = t_k, then en
 loadcells, truth and plant state stamped t_k; wait for the command stamped t_k;
 integrate one period; repeat. realtime: a steady wall-clock timer at the period; each
 tick applies the newest command, counts late or missing ones, integrates, publishes.
+
+Safe state: in lockstep a command that has not come ``command_timeout`` wall seconds
+after its sample leads to zero torque for that step and a fault event (``on_timeout:
+zero``), or to a clean abort (``abort``); in realtime a command older than
+``command_max_age`` periods is replaced by zero torque. Malformed commands (wrong names
+or lengths, NaN/Inf, stale stamps) are refused and counted, and never reach the
+integrator; the torque is clamped to ``u_max`` and saturations are counted.
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
 
 from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for
-from tsm_msgs_py.params import ParamGroup, spec
+from tsm_msgs_py.node_support import (
+    InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
-
-
-@dataclass(frozen=True)
-class PlantRunParams(ParamGroup):
-    mode: str = spec('lockstep', choices=('lockstep', 'realtime'), doc='time mode')
-    duration: float = spec(0.0, low=0.0, doc='run length [s] (0: until stopped)')
-    progress_every: int = spec(100, low=0, doc='print a progress line every N samples (0: never)')
+from tsm_plant.run_params import PlantRunParams
 
 
 class PlantNode(TsmNode):
@@ -42,7 +42,8 @@ class PlantNode(TsmNode):
         qos = c.qos_profile()
         self.pubs = {t: self.create_publisher(c.message_class(ty), t, qos) for t, ty in (
             (c.CLOCK, c.CLOCK_TYPE), (c.ENCODERS, c.JOINT_STATE), (c.LOADCELLS, c.JOINT_STATE),
-            (c.TRUTH, c.JOINT_STATE), (c.PLANT_STATE, c.JOINT_STATE))}
+            (c.TRUTH, c.JOINT_STATE), (c.PLANT_STATE, c.JOINT_STATE),
+            (c.DIAGNOSTICS, c.DIAGNOSTIC_TYPE))}
         self.sub = self.create_subscription(JointState, c.COMMAND, self.on_command, qos)
         self.gate = ReadyGate(self, c.PLANT, peers, on_all_ready=self.start)
         self.gate.publishers.update(self.pubs)
@@ -52,7 +53,8 @@ class PlantNode(TsmNode):
         self.started = False
         self.command = 0.0
         self.command_ns = -1
-        self.late = self.stale = self.faults = 0
+        self.late = self.faults = 0
+        self.guard = InputGuard(self, 'command', self.pubs[c.DIAGNOSTICS])
         self.latencies: list[float] = []
         self.sent_at = 0.0
         self.t0 = 0.0
@@ -66,12 +68,14 @@ class PlantNode(TsmNode):
         self.started = True
         self.t0 = time.monotonic()
         self.get_logger().info(f'peers ready, starting {self.run.mode} run')
+        from rclpy.clock import Clock, ClockType
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.publish_sample()
         if self.lockstep:
-            self.publish_sample()
+            if self.run.command_timeout > 0:
+                self.create_timer(min(0.05, self.run.command_timeout / 4), self.check_timeout, clock=steady)
         else:
-            from rclpy.clock import Clock, ClockType
-            self.publish_sample()
-            self.create_timer(self.params.period, self.tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(self.params.period, self.tick, clock=steady)
 
     # -- one sample -----------------------------------------------------------------
     def publish_sample(self) -> None:
@@ -87,7 +91,7 @@ class PlantNode(TsmNode):
             effort=(tr.distal_torque, tr.applied_torque)))
         self.pubs[c.PLANT_STATE].publish(c.joint_state(ns, c.PLANT_STATE_NAMES, position=(
             tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
-            self.plant.saturations, self.faults, self.late, self.stale,
+            self.plant.saturations, self.faults, self.late, self.guard.total,
             self.latencies[-1] if self.latencies else 0.0)))
         self.waiting_ns = ns
         self.sent_at = time.monotonic()
@@ -114,27 +118,58 @@ class PlantNode(TsmNode):
         try:
             (u,) = c.fields(msg, c.COMMAND_NAMES, 'effort')
         except c.ContractError as exc:
-            self.get_logger().warning(f'command rejected: {exc}', once=True)
-            self.stale += 1
+            self.guard.reject(exc.kind, str(exc), ns)
             return
         if not self.lockstep:
+            if ns <= self.command_ns:
+                self.guard.reject('stamp', f'stamp {ns} ns is not after {self.command_ns} ns', ns)
+                return
             if ns == self.waiting_ns:
                 self.latencies.append((time.monotonic() - self.sent_at) * 1e3)
-            if ns > self.command_ns:
-                self.command, self.command_ns = u, ns
+            self.command, self.command_ns = u, ns
             return
         if ns != self.waiting_ns:
-            self.stale += 1
+            self.guard.reject('stamp', f'stamp {ns} ns is not the awaited {self.waiting_ns} ns', ns)
             return
         self.waiting_ns = None
         self.advance(u)
 
+    def fault(self, stamp_ns: int, message: str, **values) -> None:
+        self.faults += 1
+        self.get_logger().warning(message, throttle_duration_sec=5.0)
+        self.pubs[c.DIAGNOSTICS].publish(c.diagnostic(
+            stamp_ns, self.get_name(), 2, message, {'faults': self.faults, **values}))
+
+    def check_timeout(self) -> None:
+        if self.done or self.waiting_ns is None:
+            return
+        if time.monotonic() - self.sent_at < self.run.command_timeout:
+            return
+        ns = self.waiting_ns
+        if self.run.on_timeout == 'abort':
+            self.fault(ns, f'no command within {self.run.command_timeout:g} s: aborting the run')
+            self.get_logger().error(f'aborted at t = {ns / 1e9:.2f} s: no command within '
+                                    f'{self.run.command_timeout:g} s')
+            self.finish(4)
+            return
+        self.fault(ns, f'no command within {self.run.command_timeout:g} s: zero torque for this step')
+        self.waiting_ns = None
+        self.advance(0.0)
+
     def tick(self) -> None:
         if self.done:
             return
+        k = self.plant.step_index
+        age = k - 1 - self.command_ns // self.period_ns if self.command_ns >= 0 else k
+        u = self.command
         if self.command_ns != self.waiting_ns:
             self.late += 1
-        self.advance(self.command)
+        if age >= self.run.command_max_age:
+            u = 0.0
+            if age == self.run.command_max_age:
+                self.fault(c.sample_ns(k, self.params.period),
+                           f'newest command is {age} periods old: zero torque')
+        self.advance(u)
 
     def report(self) -> None:
         import statistics

@@ -34,6 +34,7 @@ class Series:
     position: np.ndarray
     velocity: np.ndarray
     effort: np.ndarray
+    malformed: int = 0
 
     def column(self, field: str, name: str) -> np.ndarray:
         if name not in self.names:
@@ -109,22 +110,44 @@ def _gather(part, offsets: np.ndarray, width: int) -> np.ndarray:
 
 
 def decode_parts(topic: str, parts: list) -> 'Series':
-    """Vectorized decode of one JointState topic from scanned parts (all of one layout)."""
+    """Vectorized decode of one JointState topic from scanned parts.
+
+    Messages that do not have the topic's contract layout (other joint names, other
+    array lengths) are dropped and counted in ``Series.malformed``; so are duplicates of a
+    stamp, which keep their first well-formed, finite message.
+    """
+    from tsm_msgs_py import contract as c
     from tsm_tools.mcap_scan import message_bytes
     parts = [p for p in parts if p.log_time.size]
     if not parts:
         raise BagError(f'no messages on {topic}')
-    first = message_bytes(parts[0], 0)
+    want = c.NAMES.get(topic)
+    first = None
+    for part in parts:
+        for i in range(part.log_time.size):
+            raw = message_bytes(part, i)
+            names, _, fields = joint_state_layout(raw)
+            if want is None or (names == tuple(want) and all(n in (0, len(want)) for _, n in fields)):
+                first = raw
+                break
+        if first is not None:
+            break
+    if first is None:
+        raise BagError(f'{topic}: no message has the contract layout {list(want or [])}')
     names, names_end, fields = joint_state_layout(first)
     size = len(first)
     head = np.frombuffer(first[12:names_end], dtype=np.uint8)
-    stamps, cols = [], [[], [], []]
+    stamps, cols, dropped = [], [[], [], []], 0
     for part in parts:
-        if np.any(part.length != size):
-            raise BagError(f'{topic}: messages of different layouts')
-        block = _gather(part, np.int64(0), size).reshape(-1, size)
-        if not np.array_equal(block[:, 12:names_end], np.broadcast_to(head, (block.shape[0], head.size))):
-            raise BagError(f'{topic}: messages with different joint names')
+        ok = part.length == size
+        sub = type(part)(part.buf, part.log_time[ok], part.start[ok], part.length[ok])
+        dropped += int((~ok).sum())
+        if not sub.start.size:
+            continue
+        block = _gather(sub, np.int64(0), size).reshape(-1, size)
+        same = np.all(block[:, 12:names_end] == head[None, :], axis=1)
+        dropped += int((~same).sum())
+        block = block[same]
         sec = block[:, 4:8].copy().view('<i4').astype(np.int64).ravel()
         nsec = block[:, 8:12].copy().view('<u4').astype(np.int64).ravel()
         stamps.append(sec * 1_000_000_000 + nsec)
@@ -133,10 +156,18 @@ def decode_parts(topic: str, parts: list) -> 'Series':
                 cols[i].append(block[:, off:off + 8 * n].copy().view('<f8').reshape(-1, n))
             else:
                 cols[i].append(np.empty((block.shape[0], 0)))
-    order_stamps = np.concatenate(stamps)
-    order = np.argsort(order_stamps, kind='stable')
-    arrays = [np.concatenate(c)[order] for c in cols]
-    return Series(topic, names, order_stamps[order], arrays[0], arrays[1], arrays[2])
+    all_stamps = np.concatenate(stamps)
+    arrays = [np.concatenate(col) for col in cols]
+    finite = np.all(np.isfinite(np.hstack(arrays)), axis=1)
+    # Sort by stamp, finite rows first within a stamp, then keep the first of each stamp.
+    order = np.lexsort((~finite, all_stamps))
+    keep = np.ones(order.size, dtype=bool)
+    keep[1:] = all_stamps[order][1:] != all_stamps[order][:-1]
+    dropped += int((~keep).sum())
+    order = order[keep]
+    series = Series(topic, names, all_stamps[order], *(a[order] for a in arrays))
+    series.malformed = dropped
+    return series
 
 
 def mcap_files(bag: Path) -> list[Path]:

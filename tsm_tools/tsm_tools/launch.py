@@ -130,7 +130,8 @@ def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path
                                {'peers': peers, 'use_sim_time': lockstep}),
         'tsm_controller': merge(scenario.node_parameters.get('tsm_controller', {}),
                                 {'peers': peers, 'use_sim_time': lockstep}),
-        'tsm_recorder': {'bag': str(bag), 'expected_samples': samples, 'peers': peers,
+        'tsm_recorder': {'bag': str(bag), 'final_stamp_ns': c.sample_ns(samples - 1, scenario.plant.period),
+                         'peers': peers,
                          'expect_clock': lockstep,
                          'metadata': json.dumps(extra)},
     }
@@ -209,7 +210,7 @@ class Graph:
 
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
-              keep_logs: Path | None = None) -> RunResult:
+              keep_logs: Path | None = None, grace: float = 3.0) -> RunResult:
     """Run the node graph once; raises :class:`RunFailed` naming the node that failed."""
     bag = bag.resolve()
     if bag.exists():
@@ -233,29 +234,39 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     interrupted = None
     try:
         plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
+        died_at = None
         while True:
             bad = graph.dead()
-            if bad is not None:
-                failed = bad
-                break
+            if bad is not None and failed is None:
+                # Let the others react (watchdog, command time-out) for a moment, so the bag
+                # shows what the safety layer did, then stop everything.
+                failed, died_at = bad, time.monotonic()
+            if failed is not None:
+                if time.monotonic() - died_at >= grace or plant.proc.poll() is not None:
+                    break
+                time.sleep(0.05)
+                continue
             if plant.proc.poll() == 0 and recorder.proc.poll() == 0:
                 break
             if plant.proc.poll() == 0 and recorder.proc.poll() is None:
-                # The plant is done; give the recorder a moment to take the last messages.
-                deadline = time.monotonic() + 10.0
-                while recorder.proc.poll() is None and time.monotonic() < deadline:
-                    time.sleep(0.02)
+                # The plant is done; the recorder finalizes once it holds every sample. Wait
+                # as long as it is still writing (a loaded machine), and 10 s past that.
+                last_size, last_change = -1, time.monotonic()
+                while recorder.proc.poll() is None and time.monotonic() - last_change < 10.0:
+                    size = sum(f.stat().st_size for f in bag.glob('*.mcap'))
+                    if size != last_size:
+                        last_size, last_change = size, time.monotonic()
+                    time.sleep(0.05)
                 if recorder.proc.poll() is None:
                     graph.stop([c.RECORDER])
-                    raise RunFailed('tsm_recorder did not receive every sample within 10 s of the '
-                                    f'end; the bag was finalized with what arrived\n{recorder.tail()}')
+                    raise RunFailed('tsm_recorder did not receive every sample (nothing new for 10 s '
+                                    f'after the end); the bag was finalized with what arrived\n{recorder.tail()}')
                 continue
-            for role in (c.ESTIMATOR, c.CONTROLLER, c.RECORDER):
-                if graph.nodes[role].proc.poll() == 0 and plant.proc.poll() is None:
-                    failed = graph.nodes[role]
-                    break
-            if failed:
-                break
+            quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER, c.RECORDER)
+                          if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None]
+            if quit_early:
+                failed, died_at = quit_early[0], time.monotonic()
+                continue
             k, n, wall = graph.progress
             if k == 0 and time.monotonic() - t_start > start_timeout:
                 raise RunFailed(f'the graph did not start within {start_timeout:g} s '
@@ -327,6 +338,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
     p.add_argument('--json', action='store_true', help='print one JSON object per run')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    p.add_argument('--grace', type=float, default=3.0,
+                   help='seconds the graph keeps running after a node dies, so the bag records '
+                        'how the others reacted (default 3)')
     return p
 
 
@@ -357,7 +371,8 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 bag = args.bag if args.trials == 1 else args.bag / f'{scenario.name}-s{scenario.plant.seed}'
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
-                               domain_id=args.domain_id, progress=not args.no_progress)
+                               domain_id=args.domain_id, progress=not args.no_progress,
+                               grace=args.grace)
             print_result(result, scenario, as_json=args.json)
         return 0
     except (CliError, ScenarioError, ParameterError, BagError) as exc:

@@ -37,6 +37,8 @@ class RecorderParams(ParamGroup):
     expected_samples: int = spec(0, low=0, doc='finalize once every sample topic holds this many (0: on stop)')
     metadata: str = spec('{}', doc='JSON object stored in the bag metadata as custom_data')
     expect_clock: bool = spec(True, doc='count /clock among the sample topics (lockstep runs)')
+    final_stamp_ns: int = spec(0, low=0, high=2**62, doc='finalize once every sample topic holds a message '
+                               'stamped with this sim time [ns] (0: not used)')
 
 
 class RecorderNode(TsmNode):
@@ -44,9 +46,10 @@ class RecorderNode(TsmNode):
         super().__init__(c.NODE_NAMES[c.RECORDER])
         self.params = ParameterGroup(self, RecorderParams).value
         peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER, c.RECORDER])
-        topics = declare_string_list(self, 'topics', list(c.SAMPLE_TOPICS),
+        known = [t.name for t in c.ALL_TOPICS]
+        topics = declare_string_list(self, 'topics', known,
                                      'topics to record (default: every contract topic)')
-        unknown = [t for t in topics if t not in c.SAMPLE_TOPICS]
+        unknown = [t for t in topics if t not in known]
         if unknown:
             raise ParameterError(f'parameter topics is invalid: {unknown[0]} is not a contract topic')
         path = Path(self.params.bag)
@@ -65,10 +68,12 @@ class RecorderNode(TsmNode):
         self.writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts: dict[str, int] = {}
-        self.expected_topics = [t for t in topics if self.params.expect_clock or t != c.CLOCK]
+        self.reached: set[str] = set()
+        self.expected_topics = [t for t in topics if t in c.SAMPLE_TOPICS
+                                and (self.params.expect_clock or t != c.CLOCK)]
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
-        for topic in c.TOPICS:
+        for topic in c.ALL_TOPICS:
             if topic.name not in topics:
                 continue
             conn = self.writer.add_connection(topic.name, topic.type, typestore=typestore)
@@ -81,14 +86,25 @@ class RecorderNode(TsmNode):
 
     def _writer_for(self, topic: str, conn):
         write, counts, expected = self.writer.write, self.counts, self.params.expected_samples
+        final, reached = self.params.final_stamp_ns, self.reached
+        sample_topic = topic in self.expected_topics
 
         def on_message(raw: bytes) -> None:
             if self.closed:
                 return
-            write(conn, stamp_ns(raw), raw)
+            stamp = stamp_ns(raw)
+            write(conn, stamp, raw)
             counts[topic] += 1
             self.last_message = time.monotonic()
-            if expected and counts[topic] == expected and all(
+            if not sample_topic:
+                return
+            if final and stamp == final:
+                # Each topic arrives in order: its final sample means it holds them all.
+                reached.add(topic)
+                if len(reached) == len(self.expected_topics):
+                    self.get_logger().info('the final sample is in on every topic: finalizing')
+                    self.finish(0)
+            elif expected and counts[topic] == expected and all(
                     counts[t] >= expected for t in self.expected_topics):
                 self.get_logger().info(f'{expected} samples on every topic: finalizing')
                 self.finish(0)
@@ -102,7 +118,7 @@ class RecorderNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_recorder', RecorderNode, args, drain=0.3)
+    return main_for('tsm_recorder', RecorderNode, args, drain=0.3, executor='single')
 
 
 if __name__ == '__main__':

@@ -18,10 +18,16 @@ import yaml
 
 from tsm_controller.config import ControllerConfig
 from tsm_estimator.config import EstimatorConfig
-from tsm_msgs_py.params import ParameterError, ParamGroup, build, spec
+from tsm_msgs_py.params import ParameterError, ParamGroup, build, flatten, iter_specs, spec
+from tsm_controller.watchdog import WatchdogParams
 from tsm_plant.plant import PlantParams
+from tsm_plant.run_params import PlantRunParams
 
 NODES = {'tsm_plant': PlantParams, 'tsm_estimator': EstimatorConfig, 'tsm_controller': ControllerConfig}
+# Node-level groups besides the core's (run mode, safe state, watchdog), with their prefix.
+NODE_EXTRAS = {'tsm_plant': ((PlantRunParams, ''),), 'tsm_estimator': (),
+               'tsm_controller': ((WatchdogParams, 'watchdog.'),)}
+COMMON = {'peers', 'use_sim_time'}
 
 
 class ScenarioError(ValueError):
@@ -109,7 +115,7 @@ def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
     if unknown:
         raise ScenarioError(f'{path}: unknown node section {unknown[0]!r}')
     try:
-        built = {node: build(cls, sections.get(node, {}), prefix=f'{node}.')
+        built = {node: build(cls, _core_part(node, sections.get(node, {})), prefix=f'{node}.')
                  for node, cls in NODES.items()}
         sim = build(SimParams, sections.get('tsm_sim', {}), prefix='tsm_sim.')
     except ParameterError as exc:
@@ -119,6 +125,21 @@ def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
                         node_parameters={n: sections.get(n, {}) for n in NODES})
     _check_periods(scenario)
     return scenario
+
+
+def _core_part(node: str, section: dict) -> dict:
+    """The core group's share of a node section; node-level values are validated here too."""
+    flat = flatten(section)
+    core = {k: v for k, v in flat.items()}
+    for cls, prefix in NODE_EXTRAS[node]:
+        mine = {k[len(prefix):]: v for k, v in flat.items()
+                if k.startswith(prefix) and k[len(prefix):] in {n for n, _ in iter_specs(cls)}}
+        build(cls, mine, prefix=f'{node}.{prefix}')
+        for k in mine:
+            core.pop(prefix + k)
+    for k in COMMON:
+        core.pop(k, None)
+    return core
 
 
 def _check_periods(s: Scenario) -> None:

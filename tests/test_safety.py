@@ -1,0 +1,111 @@
+"""Faults and bad input: the joint is never driven blindly and the run's numbers hold."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graph_helpers import BIN, children, reap, tsm, wait_for
+from tsm_msgs_py import contract as c
+from tsm_tools.bag import read_series, tracking
+from tsm_tools.launch import Domain, run_graph
+from tsm_tools.scenarios import load
+
+HERE = Path(__file__).parent
+
+
+def diagnostics(bag: Path) -> list[tuple[int, str, int, str, dict]]:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    out = []
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [x for x in reader.connections if x.topic == c.DIAGNOSTICS]
+        for conn, t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for st in msg.status:
+                out.append((t, st.name, int(st.level), st.message, {kv.key: kv.value for kv in st.values}))
+    return out
+
+
+def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path):
+    n = 3
+    params = tmp_path / 'fast-safety.yaml'
+    params.write_text('tsm_plant:\n  ros__parameters:\n    command_timeout: 0.2\n'
+                      f'tsm_controller:\n  ros__parameters:\n    watchdog:\n      periods: {n}\n')
+    bag = tmp_path / 'run'
+    proc = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--duration', '600',
+                             '--params', str(params), '--bag', str(bag), '--no-progress', '--grace', '4'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        wait_for(lambda: proc.poll() is not None or
+                 sum(f.stat().st_size for f in bag.glob('*.mcap')) > 1_000_000, 120, 'recording')
+        assert proc.poll() is None, proc.communicate()
+        est = [pid for pid, cmd in children(proc.pid).items() if 'estimator_node' in cmd]
+        os.kill(est[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        reap(proc)
+    assert proc.returncode == 1
+    assert 'tsm_estimator' in err.splitlines()[0]
+    s = read_series(bag, [c.ESTIMATE, c.COMMAND])
+    last_estimate = int(s[c.ESTIMATE].stamps[-1])
+    cmd = s[c.COMMAND]
+    after = cmd.stamps > last_estimate
+    assert after.any(), 'no command after the estimator died'
+    first = int(cmd.stamps[after][0])
+    assert first - last_estimate <= (n + 1) * 10_000_000
+    assert np.all(cmd.effort[after, 0] == 0.0)
+    events = diagnostics(bag)
+    trips = [e for e in events if e[1] == 'tsm_controller' and 'watchdog tripped' in e[3]]
+    assert len(trips) == 1 and trips[0][2] == 2 and trips[0][0] == first
+    timeouts = [e for e in events if e[1] == 'tsm_plant' and 'no command within' in e[3]]
+    assert 1 <= len(timeouts) <= n
+
+
+def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
+    clean = run_graph(load('experiment').with_seed(6), duration=10.0, mode='lockstep',
+                      bag=tmp_path / 'clean', progress=False)
+    domain = Domain()
+    domain_id = domain.id
+    domain.release()   # tsm-launch takes it; the injector joins the same domain
+    bag = tmp_path / 'dirty'
+    launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '6',
+                               '--duration', '10', '--bag', str(bag), '--domain-id', str(domain_id),
+                               '--no-progress', '--json'],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=str(tmp_path / 'log'))
+    try:
+        inj = subprocess.run([sys.executable, str(HERE / 'injector.py'), '25'], env=env,
+                             capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        out, err = launch.communicate(timeout=300)
+    finally:
+        reap(launch)
+    assert inj.returncode == 0, inj.stderr
+    assert int(inj.stdout.strip()) == 200
+    assert launch.returncode == 0, err
+    dirty = json.loads(out.strip().splitlines()[-1])
+    # Bit for bit the same run: nothing injected reached an integrator or an adaptive law.
+    assert dirty['mse_encoder'] == clean.mse_encoder and dirty['mse_truth'] == clean.mse_truth
+    truth = read_series(bag, [c.TRUTH])[c.TRUTH]
+    assert np.all(np.isfinite(truth.position)) and np.all(np.isfinite(truth.velocity))
+    np.testing.assert_array_equal(read_series(clean.bag, [c.COMMAND])[c.COMMAND].effort,
+                                  read_series(bag, [c.COMMAND])[c.COMMAND].effort[:1000])
+    events = diagnostics(bag)
+    last = {}
+    for _, name, _, _, values in events:
+        last[name] = values
+    for node in ('tsm_plant', 'tsm_estimator'):
+        counts = {k: int(v) for k, v in last[node].items()}
+        for kind in ('non-finite', 'length', 'names'):
+            assert counts.get(f'rejected_{kind}', 0) >= 1, (node, counts)
+    # Every one of the 100 messages a node received was refused, none accepted.
+    state = read_series(bag, [c.PLANT_STATE])[c.PLANT_STATE]
+    assert int(state.column('position', 'rejected_commands')[-1]) <= 100
