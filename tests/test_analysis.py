@@ -148,3 +148,21 @@ def test_bad_bags_get_one_line_and_a_nonzero_exit(tmp_path, kind):
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and words in lines[0], (cmd, out.stderr)
         assert 'Traceback' not in out.stderr
+
+
+def test_struct_decoder_agrees_with_rosbags():
+    from rosbags.typesys import Stores, get_typestore
+    from tsm_tools.bag import decode_joint_state, iter_raw
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    n = 0
+    for topic, _, raw in iter_raw(REF / 'experiment-s1'):
+        if topic in (c.CLOCK, c.DIAGNOSTICS):
+            continue
+        ref = ts.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
+        stamp, names, pos, vel, eff = decode_joint_state(raw)
+        assert stamp == ref.header.stamp.sec * 10**9 + ref.header.stamp.nanosec
+        assert list(names) == list(ref.name)
+        assert list(pos) == list(ref.position) and list(vel) == list(ref.velocity)
+        assert list(eff) == list(ref.effort)
+        n += 1
+    assert n == 500 * 8

@@ -14,7 +14,7 @@ import yaml
 
 from graph_helpers import BIN, children, reap, tsm, wait_for
 from tsm_msgs_py import contract as c
-from tsm_tools.bag import decode_joint_state, iter_raw, read_series, tracking
+from tsm_tools.bag import iter_raw, read_series, tracking
 from tsm_tools.launch import run_graph
 from tsm_tools.scenarios import load
 from tsm_tools.simulator import simulate

@@ -40,6 +40,11 @@ COMMAND = '/tsm/command'
 CONTROLLER_STATE = '/tsm/controller/state'
 PLANT_STATE = '/tsm/plant/state'
 DIAGNOSTICS = '/diagnostics'
+# rosgraph_msgs/Clock: the sim time up to which the recorder holds every sample topic.
+# In lockstep the plant stays at most RECORDER_LEAD samples ahead of it (backpressure),
+# so a recorder slowed down by a loaded machine never falls out of the QoS history.
+RECORDER_PROGRESS = '/tsm/recorder/progress'
+RECORDER_LEAD = 300
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
@@ -93,10 +98,10 @@ PUBLISHES = {
     PLANT: (CLOCK, ENCODERS, LOADCELLS, TRUTH, PLANT_STATE, DIAGNOSTICS),
     ESTIMATOR: (ESTIMATE, DIAGNOSTICS),
     CONTROLLER: (COMMAND, REFERENCE, CONTROLLER_STATE, DIAGNOSTICS),
-    RECORDER: (),
+    RECORDER: (RECORDER_PROGRESS,),
 }
 SUBSCRIBES = {
-    PLANT: (COMMAND,),
+    PLANT: (COMMAND, RECORDER_PROGRESS),
     ESTIMATOR: (ENCODERS,),
     CONTROLLER: (ESTIMATE,),
     RECORDER: SAMPLE_TOPICS + (DIAGNOSTICS,),

@@ -249,6 +249,15 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         return 0
     finally:
         if node is not None:
+            if node.done and rclpy.ok():
+                # Reliable delivery may still be repairing a sample a loaded machine dropped;
+                # leaving now would lose it for good.
+                from rclpy.duration import Duration
+                for pub in list(node.publishers):
+                    try:
+                        pub.wait_for_all_acked(Duration(seconds=5.0))
+                    except Exception:
+                        pass
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()

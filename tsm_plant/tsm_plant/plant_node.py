@@ -45,9 +45,15 @@ class PlantNode(TsmNode):
             (c.TRUTH, c.JOINT_STATE), (c.PLANT_STATE, c.JOINT_STATE),
             (c.DIAGNOSTICS, c.DIAGNOSTIC_TYPE))}
         self.sub = self.create_subscription(JointState, c.COMMAND, self.on_command, qos)
+        # Backpressure from the recorder (lockstep only): see contract.RECORDER_LEAD.
+        self.recorder_ns: int | None = -1 if c.RECORDER in peers.roles else None
+        self.held = False
+        self.progress_sub = self.create_subscription(
+            c.message_class(c.CLOCK_TYPE), c.RECORDER_PROGRESS, self.on_recorder_progress, qos)
         self.gate = ReadyGate(self, c.PLANT, peers, on_all_ready=self.start)
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.COMMAND] = self.sub
+        self.gate.subscriptions[c.RECORDER_PROGRESS] = self.progress_sub
         self.lockstep = self.run.mode == 'lockstep'
         self.waiting_ns: int | None = None
         self.started = False
@@ -110,7 +116,20 @@ class PlantNode(TsmNode):
             self.report()
             self.finish(0)
             return
+        if self.lockstep and self.recorder_ns is not None and self.too_far_ahead():
+            self.held = True          # on_recorder_progress publishes the sample
+            return
         self.publish_sample()
+
+    def too_far_ahead(self) -> bool:
+        ns = c.sample_ns(self.plant.step_index, self.params.period)
+        return ns - self.recorder_ns > c.RECORDER_LEAD * self.period_ns
+
+    def on_recorder_progress(self, msg) -> None:
+        self.recorder_ns = max(self.recorder_ns or -1, c.stamp_to_ns(msg.clock))
+        if self.held and not self.too_far_ahead():
+            self.held = False
+            self.publish_sample()
 
     # -- commands ---------------------------------------------------------------------
     def on_command(self, msg: JointState) -> None:

@@ -45,35 +45,6 @@ class Series:
         return arr[:, self.names.index(name)]
 
 
-def decode_joint_state(raw: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """(stamp_ns, names, position, velocity, effort) of a little-endian CDR JointState."""
-    sec, nsec = _STAMP.unpack_from(raw, 4)
-    off = 12
-    (n,) = _U32.unpack_from(raw, off)          # header.frame_id
-    off += 4 + n
-    off += -off % 4
-    (count,) = _U32.unpack_from(raw, off)
-    off += 4
-    names = []
-    for _ in range(count):
-        off += -off % 4
-        (n,) = _U32.unpack_from(raw, off)
-        names.append(raw[off + 4:off + 3 + n].decode())
-        off += 4 + n
-    arrays = []
-    for _ in range(3):
-        off += -off % 4
-        (n,) = _U32.unpack_from(raw, off)
-        off += 4
-        if n:
-            off += -(off - 4) % 8                  # float64 aligned to 8 in the CDR body
-            arrays.append(struct.unpack_from(f'<{n}d', raw, off))
-            off += 8 * n
-        else:
-            arrays.append(())
-    return sec * 1_000_000_000 + nsec, tuple(names), arrays[0], arrays[1], arrays[2]
-
-
 def joint_state_layout(raw: bytes) -> tuple[tuple[str, ...], int, list[tuple[int, int]]]:
     """(names, end of the name block, [(offset, count)] of position, velocity, effort)."""
     off = 12
@@ -99,6 +70,14 @@ def joint_state_layout(raw: bytes) -> tuple[tuple[str, ...], int, list[tuple[int
         fields.append((off, n))
         off += 8 * n
     return tuple(names), names_end, fields
+
+
+def decode_joint_state(raw: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """(stamp_ns, names, position, velocity, effort) of a little-endian CDR JointState."""
+    sec, nsec = _STAMP.unpack_from(raw, 4)
+    names, _, fields = joint_state_layout(raw)
+    arrays = [struct.unpack_from(f'<{n}d', raw, off) if n else () for off, n in fields]
+    return sec * 1_000_000_000 + nsec, names, arrays[0], arrays[1], arrays[2]
 
 
 def _gather(part, offsets: np.ndarray, width: int) -> np.ndarray:

@@ -262,7 +262,14 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                     raise RunFailed('tsm_recorder did not receive every sample (nothing new for 10 s '
                                     f'after the end); the bag was finalized with what arrived\n{recorder.tail()}')
                 continue
-            quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER, c.RECORDER)
+            if recorder.proc.poll() == 0 and plant.proc.poll() is None:
+                # The recorder holds the final sample of every topic: the plant is closing.
+                try:
+                    plant.proc.wait(timeout=10.0)
+                except subprocess.TimeoutExpired:
+                    failed, died_at = recorder, time.monotonic()
+                continue
+            quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER)
                           if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None]
             if quit_early:
                 failed, died_at = quit_early[0], time.monotonic()
@@ -292,7 +299,9 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         how = f'exited with code {code}' if code >= 0 else f'was killed by signal {-code}'
         raise RunFailed(f'node {failed.name} {how} (the plant had reached t = {reached:.2f} s); '
                         f'the other nodes were stopped and the bag {bag} finalized'
-                        f'\n  last lines of {failed.name}:\n{failed.tail()}')
+                        f'\n  node logs: {work}\n  last lines of {failed.name}:\n{failed.tail()}')
+    import shutil
+    shutil.rmtree(work, ignore_errors=True)
     if interrupted:
         raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, bag {bag} finalized')
     data = tracking(bag)

@@ -69,10 +69,14 @@ class RecorderNode(TsmNode):
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.counts: dict[str, int] = {}
         self.reached: set[str] = set()
+        self.latest: dict[str, int] = {}      # newest stamp per sample topic
+        self.progress_ns = -1
         self.expected_topics = [t for t in topics if t in c.SAMPLE_TOPICS
                                 and (self.params.expect_clock or t != c.CLOCK)]
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
+        self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.RECORDER_PROGRESS, qos)
+        self.gate.publishers[c.RECORDER_PROGRESS] = self.progress_pub
         for topic in c.ALL_TOPICS:
             if topic.name not in topics:
                 continue
@@ -98,6 +102,14 @@ class RecorderNode(TsmNode):
             self.last_message = time.monotonic()
             if not sample_topic:
                 return
+            latest = self.latest
+            if stamp > latest.get(topic, -1):
+                latest[topic] = stamp
+                if len(latest) == len(self.expected_topics):
+                    done = min(latest.values())
+                    if done - self.progress_ns >= 50 * 10_000_000 or (final and done == final):
+                        self.progress_ns = done
+                        self.progress_pub.publish(c.clock(done))
             if final and stamp == final:
                 # Each topic arrives in order: its final sample means it holds them all.
                 reached.add(topic)
