@@ -29,7 +29,7 @@ def mcap_size(bag):
 def stamps_by_topic(bag):
     s = scan(next(bag.glob('*.mcap')))
     return {ch.topic: np.sort(np.concatenate([p.log_time for p in s.parts.get(cid, [])]))
-            for cid, ch in s.channels.items()}
+            for cid, ch in s.channels.items() if ch.topic in c.SAMPLE_TOPICS}
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
@@ -52,9 +52,9 @@ def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
     k = min(s.size for s in stamps.values())
     assert k > 500
     for topic, s in stamps.items():
-        # Every sample up to the stop, no gap; the sample in flight may be partial.
-        assert s.size - k <= 1, topic
-        assert np.array_equal(s[:k], np.arange(k, dtype=np.int64) * 10_000_000), topic
+        # Every sample up to the stop, on every topic, without a gap.
+        assert s.size == k, (topic, s.size, k)
+        assert np.array_equal(s, np.arange(k, dtype=np.int64) * 10_000_000), topic
     # No node is left behind.
     assert not children(proc.pid)
 
@@ -71,7 +71,8 @@ def test_sigkill_of_the_recorder_then_recover(tmp_path):
     finally:
         reap(proc)
     assert proc.returncode == 1 and 'tsm_recorder' in err.splitlines()[0] and 'signal 9' in err
-    reached = float(re.search(r'reached t = ([0-9.]+) s', err).group(1))
+    held = float(re.search(r'held every sample up to t = ([0-9.]+) s', err).group(1))
+    assert held > 10.0
     assert not (bag / 'metadata.yaml').exists()
     # The damaged bag is refused in one line, pointing at the recovery tool.
     out = tsm('tsm-analyze', str(bag))
@@ -83,7 +84,7 @@ def test_sigkill_of_the_recorder_then_recover(tmp_path):
     assert out.returncode == 0, out.stderr
     # At least 95 % of the samples recorded before the kill come back, on every topic.
     stamps = stamps_by_topic(rec_bag)
-    samples_before_kill = int(round(reached / 0.01))
+    samples_before_kill = int(round(held / 0.01)) + 1    # what the recorder had said it held
     for topic, s in stamps.items():
         assert s.size >= 0.95 * samples_before_kill, (topic, s.size, samples_before_kill)
     # Byte-identical: the recovered messages are the damaged file's complete records,
@@ -103,7 +104,7 @@ def test_sigkill_of_the_recorder_then_recover(tmp_path):
     recovered = {}
     s = scan(next(rec_bag.glob('*.mcap')))
     for cid, ch in s.channels.items():
-        for part in s.parts[cid]:
+        for part in s.parts.get(cid, []):
             for i in range(part.log_time.size):
                 recovered[(ch.topic, int(part.log_time[i]))] = message_bytes(part, i)
     assert recovered and set(recovered) <= set(originals)

@@ -163,10 +163,15 @@ class ReadyGate:
 
     def wired(self) -> bool:
         roles = self.peers.roles
+        events = {t.name for t in contract.EVENT_TOPICS}   # events need no wiring to start
         for topic, pub in self.publishers.items():
+            if topic in events:
+                continue
             if pub.get_subscription_count() < contract.subscribers_of(topic, roles):
                 return False
         for topic, sub in self.subscriptions.items():
+            if topic in events:
+                continue
             if sub.get_publisher_count() < contract.publishers_of(topic, roles):
                 return False
         return True
@@ -198,22 +203,22 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
              *, drain: float = 0.0, executor: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
 
-    With ``drain`` > 0 the node handles SIGINT/SIGTERM itself: it keeps taking messages
-    until none has come for ``drain`` seconds (at most ten times that), then closes. The
-    recorder uses it so that what its peers sent before they stopped is in the bag.
+    On SIGINT/SIGTERM the node finishes the callback it is in and stops; with ``drain`` > 0
+    it first keeps taking messages until none has come for ``drain`` seconds (at most ten
+    times that). The recorder drains, so that what its peers sent before they stopped is
+    in the bag.
     """
     node = None
     stop: list[float] = []
     try:
-        if drain > 0:
-            import signal
-            import time
-            from rclpy.signals import SignalHandlerOptions
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, lambda *_: stop.append(time.monotonic()))
-        else:
-            rclpy.init(args=args)
+        # Our own SIGINT/SIGTERM handling: a callback is never cut in half (a sample is
+        # published whole or not at all), and the spin loop ends between callbacks.
+        import signal
+        import time
+        from rclpy.signals import SignalHandlerOptions
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.append(time.monotonic()))
     except Exception as exc:  # rcl refuses the command line or the parameter file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f'{prog}: error: {first}', file=sys.stderr)
@@ -232,10 +237,9 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
             while rclpy.ok() and not node.done:
                 spinner.spin_once(timeout_sec=0.05 if stop else 0.1)
                 if stop:
-                    import time
                     now = time.monotonic()
                     quiet = now - max(stop[0], getattr(node, 'last_message', 0.0))
-                    if quiet > drain or now - stop[0] > 10 * drain:
+                    if quiet >= drain or now - stop[0] > 10 * drain:
                         break
         finally:
             if profiler is not None:

@@ -160,6 +160,7 @@ class Graph:
     def __init__(self, params_file: Path, work: Path, env: dict[str, str]) -> None:
         self.nodes: dict[str, NodeProcess] = {}
         self.progress = (0, 0, 0.0)
+        self.recorded_ns = -1
         self.report = ''
         for role in START_ORDER:
             log = work / f'{c.NODE_NAMES[role]}.log'
@@ -180,6 +181,8 @@ class Graph:
                 self.progress = (int(k), int(n), float(wall))
             elif node.role == c.PLANT and line.startswith('run finished'):
                 self.report = line.strip()
+            elif node.role == c.RECORDER and line.startswith('recorded '):
+                self.recorded_ns = int(line.split()[1])
         return on_line
 
     def stop(self, roles=None, *, grace: float = 10.0) -> None:
@@ -284,8 +287,12 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         interrupted = True
     finally:
         bar.close()
-        # Stop the producers first, then the recorder, so the bag is finalized last.
-        graph.stop([c.PLANT, c.ESTIMATOR, c.CONTROLLER])
+        # The plant first (no new sample), then estimator and controller once they have
+        # answered the last sample, then the recorder, which finalizes the bag last.
+        graph.stop([c.PLANT])
+        if any(graph.nodes[r].proc.poll() is None for r in (c.ESTIMATOR, c.CONTROLLER)):
+            time.sleep(0.3)
+        graph.stop([c.ESTIMATOR, c.CONTROLLER])
         graph.stop([c.RECORDER])
         domain.release()
         if keep_logs is not None:
@@ -297,7 +304,9 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     if failed is not None:
         code = failed.proc.returncode
         how = f'exited with code {code}' if code >= 0 else f'was killed by signal {-code}'
-        raise RunFailed(f'node {failed.name} {how} (the plant had reached t = {reached:.2f} s); '
+        held = max(graph.recorded_ns, -1) / 1e9
+        raise RunFailed(f'node {failed.name} {how} (the plant had reached t = {reached:.2f} s, '
+                        f'the recorder held every sample up to t = {held:.2f} s); '
                         f'the other nodes were stopped and the bag {bag} finalized'
                         f'\n  node logs: {work}\n  last lines of {failed.name}:\n{failed.tail()}')
     import shutil

@@ -110,6 +110,7 @@ class RecorderNode(TsmNode):
                     if done - self.progress_ns >= 50 * 10_000_000 or (final and done == final):
                         self.progress_ns = done
                         self.progress_pub.publish(c.clock(done))
+                        print(f'recorded {done}', flush=True)
             if final and stamp == final:
                 # Each topic arrives in order: its final sample means it holds them all.
                 reached.add(topic)
