@@ -52,3 +52,24 @@ def reap(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.kill()
     proc.wait(timeout=30)
+
+
+def start_launch(bag: Path, cwd: Path, *args: str) -> subprocess.Popen:
+    """tsm-launch of a long `experiment` run recording into ``bag``."""
+    return subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--duration', '600',
+                             '--bag', str(bag), '--no-progress', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd)
+
+
+def wait_recording(proc: subprocess.Popen, bag: Path, size: int, timeout: float = 180) -> None:
+    """Until the bag's .mcap holds ``size`` bytes; fails at once if the launcher quits."""
+    grown = lambda: sum(f.stat().st_size for f in bag.glob('*.mcap')) > size  # noqa: E731
+    wait_for(lambda: proc.poll() is not None or grown(), timeout, 'recording')
+    assert proc.poll() is None, proc.communicate()
+
+
+def kill_node(proc: subprocess.Popen, module: str) -> None:
+    """SIGKILL the launcher's child whose command line names ``module``."""
+    pids = [pid for pid, cmd in children(proc.pid).items() if module in cmd]
+    assert pids, f'no {module} under the launcher'
+    os.kill(pids[0], signal.SIGKILL)

@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from graph_helpers import BIN, children, reap, tsm, wait_for
+from graph_helpers import BIN, kill_node, reap, start_launch, tsm, wait_recording
 from tsm_msgs_py import contract as c
 from tsm_tools.bag import iter_raw, read_series, tracking
 from tsm_tools.launch import run_graph
@@ -133,17 +131,10 @@ def test_node_refuses_an_out_of_range_parameter():
 
 def test_killed_controller_stops_the_run_and_leaves_a_readable_bag(tmp_path):
     bag = tmp_path / 'killed'
-    proc = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--duration', '600',
-                             '--bag', str(bag), '--no-progress'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=tmp_path)
+    proc = start_launch(bag, tmp_path)
     try:
-        mcap = lambda: next(bag.glob('*.mcap'), None)
-        wait_for(lambda: mcap() is not None and mcap().stat().st_size > 200_000, 120, 'recording')
-        ctl = [pid for pid, cmd in children(proc.pid).items() if 'tsm_controller' in cmd]
-        assert ctl
-        import os
-        os.kill(ctl[0], signal.SIGKILL)
+        wait_recording(proc, bag, 200_000)
+        kill_node(proc, 'controller_node')
         _, err = proc.communicate(timeout=120)
     finally:
         reap(proc)

@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-from graph_helpers import BIN, children, reap, tsm, wait_for
+from graph_helpers import BIN, kill_node, reap, start_launch, wait_recording
 from tsm_msgs_py import contract as c
-from tsm_tools.bag import read_series, tracking
+from tsm_tools.bag import read_series
 from tsm_tools.launch import Domain, run_graph
 from tsm_tools.scenarios import load
 
@@ -40,15 +38,10 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
     params.write_text('tsm_plant:\n  ros__parameters:\n    command_timeout: 0.2\n'
                       f'tsm_controller:\n  ros__parameters:\n    watchdog:\n      periods: {n}\n')
     bag = tmp_path / 'run'
-    proc = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--duration', '600',
-                             '--params', str(params), '--bag', str(bag), '--no-progress', '--grace', '4'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    proc = start_launch(bag, tmp_path, '--params', str(params), '--grace', '4')
     try:
-        wait_for(lambda: proc.poll() is not None or
-                 sum(f.stat().st_size for f in bag.glob('*.mcap')) > 1_000_000, 120, 'recording')
-        assert proc.poll() is None, proc.communicate()
-        est = [pid for pid, cmd in children(proc.pid).items() if 'estimator_node' in cmd]
-        os.kill(est[0], signal.SIGKILL)
+        wait_recording(proc, bag, 1_000_000)
+        kill_node(proc, 'estimator_node')
         _, err = proc.communicate(timeout=120)
     finally:
         reap(proc)

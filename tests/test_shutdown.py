@@ -2,28 +2,15 @@
 
 from __future__ import annotations
 
-import os
 import re
 import signal
-import subprocess
 
 import numpy as np
 import pytest
 
-from graph_helpers import BIN, children, reap, tsm, wait_for
+from graph_helpers import children, kill_node, reap, start_launch, tsm, wait_recording
 from tsm_msgs_py import contract as c
 from tsm_tools.mcap_scan import message_bytes, scan
-
-
-def start(bag, tmp_path, seconds=600):
-    return subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '4',
-                             '--duration', str(seconds), '--bag', str(bag), '--no-progress'],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-
-
-def mcap_size(bag):
-    f = next(bag.glob('*.mcap'), None)
-    return f.stat().st_size if f else 0
 
 
 def stamps_by_topic(bag):
@@ -35,9 +22,9 @@ def stamps_by_topic(bag):
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
     bag = tmp_path / 'run'
-    proc = start(bag, tmp_path)
+    proc = start_launch(bag, tmp_path, '--seed', '4')
     try:
-        wait_for(lambda: mcap_size(bag) > 1_000_000, 120, 'recording')
+        wait_recording(proc, bag, 1_000_000)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
     finally:
@@ -61,12 +48,10 @@ def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
 
 def test_sigkill_of_the_recorder_then_recover(tmp_path):
     bag = tmp_path / 'killed'
-    proc = start(bag, tmp_path)
+    proc = start_launch(bag, tmp_path, '--seed', '4')
     try:
-        wait_for(lambda: mcap_size(bag) > 3_000_000, 180, 'recording')
-        rec = [pid for pid, cmd in children(proc.pid).items() if 'recorder_node' in cmd]
-        assert rec
-        os.kill(rec[0], signal.SIGKILL)
+        wait_recording(proc, bag, 3_000_000)
+        kill_node(proc, 'recorder_node')
         _, err = proc.communicate(timeout=120)
     finally:
         reap(proc)

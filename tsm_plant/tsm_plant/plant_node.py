@@ -56,7 +56,6 @@ class PlantNode(TsmNode):
         self.gate.subscriptions[c.RECORDER_PROGRESS] = self.progress_sub
         self.lockstep = self.run.mode == 'lockstep'
         self.waiting_ns: int | None = None
-        self.started = False
         self.command = 0.0
         self.command_ns = -1
         self.late = self.faults = 0
@@ -71,7 +70,6 @@ class PlantNode(TsmNode):
 
     # -- start-up -------------------------------------------------------------------
     def start(self) -> None:
-        self.started = True
         self.t0 = time.monotonic()
         self.get_logger().info(f'peers ready, starting {self.run.mode} run')
         from rclpy.clock import Clock, ClockType

@@ -14,6 +14,15 @@ def _plt():
     return plt
 
 
+def _save(fig, axes, path: Path) -> Path:
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
 def tracking_figure(data: dict[str, np.ndarray], title: str, path: Path) -> Path:
     plt = _plt()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
@@ -28,12 +37,7 @@ def tracking_figure(data: dict[str, np.ndarray], title: str, path: Path) -> Path
     ax2.set_xlabel('time [s]')
     ax2.text(0.01, 0.95, f'MSE = {np.mean(err ** 2):.3e} rad²', transform=ax2.transAxes,
              va='top', fontsize=8)
-    for ax in (ax1, ax2):
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, (ax1, ax2), path)
 
 
 def adaptive_figure(t: np.ndarray, values: dict[str, np.ndarray], title: str, path: Path) -> Path:
@@ -46,13 +50,9 @@ def adaptive_figure(t: np.ndarray, values: dict[str, np.ndarray], title: str, pa
     for ax, k in zip(axes, keys):
         ax.plot(t, values[k], lw=1.0)
         ax.set_ylabel(labels[k])
-        ax.grid(alpha=0.3)
     axes[0].set_title(title, fontsize=10)
     axes[-1].set_xlabel('time [s]')
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, axes, path)
 
 
 def estimator_figure(t: np.ndarray, truth: np.ndarray, estimates: dict[str, np.ndarray],
@@ -71,9 +71,4 @@ def estimator_figure(t: np.ndarray, truth: np.ndarray, estimates: dict[str, np.n
     ax2.set_ylabel('estimate − truth [rad/s]')
     ax2.set_xlabel('time [s]')
     ax2.legend(fontsize=8)
-    for ax in (ax1, ax2):
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, (ax1, ax2), path)

@@ -8,7 +8,6 @@ scenario file, then ``--params``, then the command line (seed, duration, mode).
 from __future__ import annotations
 
 import argparse
-import collections
 import fcntl
 import json
 import os
@@ -19,7 +18,7 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
@@ -73,7 +72,6 @@ class NodeProcess:
     role: str
     proc: subprocess.Popen
     log: Path
-    lines: collections.deque = field(default_factory=lambda: collections.deque(maxlen=200))
 
     @property
     def name(self) -> str:
@@ -213,7 +211,7 @@ class Graph:
 
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
-              keep_logs: Path | None = None, grace: float = 3.0) -> RunResult:
+              grace: float = 3.0) -> RunResult:
     """Run the node graph once; raises :class:`RunFailed` naming the node that failed."""
     bag = bag.resolve()
     if bag.exists():
@@ -295,10 +293,6 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         graph.stop([c.ESTIMATOR, c.CONTROLLER])
         graph.stop([c.RECORDER])
         domain.release()
-        if keep_logs is not None:
-            keep_logs.mkdir(parents=True, exist_ok=True)
-            for n in graph.nodes.values():
-                (keep_logs / n.log.name).write_text(n.log.read_text(errors='replace'))
     wall = time.monotonic() - t_start
     reached = graph.progress[0] * scenario.plant.period
     if failed is not None:

@@ -55,7 +55,6 @@ class Scan:
     parts: dict[int, list[Part]] = field(default_factory=dict)
     truncated: bool = False
     finished: bool = False
-    complete_chunks: int = 0
 
     def topic_parts(self, topic: str) -> list[Part]:
         return [p for cid, ch in self.channels.items() if ch.topic == topic
@@ -98,6 +97,13 @@ def _decompress(kind: str, data: bytes, size: int) -> bytes:
     raise McapFormatError(f'unsupported chunk compression {kind!r}')
 
 
+def _message_row(body: memoryview, start: int, length: int) -> tuple[int, tuple[int, int, int]]:
+    """(channel id, (log time, data start, data length)) of a message record's body."""
+    (cid,) = _U16.unpack_from(body, 0)
+    (log,) = _U64.unpack_from(body, 6)
+    return cid, (log, start + MESSAGE_HEADER, length - 22)
+
+
 def _walk(buf: np.ndarray, raw: memoryview, scan: Scan, schemas: dict) -> dict[int, list[tuple[int, int, int]]]:
     """Walk records of an unindexed chunk; message bodies as (log_time, start, length)."""
     found: dict[int, list[tuple[int, int, int]]] = {}
@@ -110,9 +116,8 @@ def _walk(buf: np.ndarray, raw: memoryview, scan: Scan, schemas: dict) -> dict[i
             break
         body = raw[pos + 9:pos + 9 + length]
         if op == OP_MESSAGE and length >= 22:
-            (cid,) = _U16.unpack_from(body, 0)
-            (log,) = _U64.unpack_from(body, 6)
-            found.setdefault(cid, []).append((log, pos + MESSAGE_HEADER, length - 22))
+            cid, row = _message_row(body, pos, length)
+            found.setdefault(cid, []).append(row)
         elif op == OP_SCHEMA:
             _schema(body, scan, schemas)
         elif op == OP_CHANNEL:
@@ -156,7 +161,6 @@ def scan(path: Path) -> Scan:
                     Part(cbuf, times.astype(np.int64), starts + MESSAGE_HEADER, lens))
         else:
             _add(out, cbuf, _walk(cbuf, craw, out, schemas))
-        out.complete_chunks += 1
         pending, indexes = None, {}
 
     while pos + 9 <= end:
@@ -189,9 +193,8 @@ def scan(path: Path) -> Scan:
             elif op == OP_CHANNEL:
                 _channel(body, out, schemas)
             else:
-                (cid,) = _U16.unpack_from(body, 0)
-                (log,) = _U64.unpack_from(body, 6)
-                _add(out, data, {cid: [(log, pos + MESSAGE_HEADER, length - 22)]})
+                cid, row = _message_row(body, pos, length)
+                _add(out, data, {cid: [row]})
         elif op in (OP_DATA_END, OP_FOOTER):
             flush()
             out.finished = True

@@ -1,8 +1,0 @@
-import pytest
-
-from tsm_tools.scenarios import load
-
-
-@pytest.fixture
-def scenario():
-    return load
