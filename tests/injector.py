@@ -26,6 +26,8 @@ def main() -> int:
     deadline = time.monotonic() + 60
     while any(p.get_subscription_count() < 2 for p in pubs.values()):   # a node + the recorder
         if time.monotonic() > deadline:
+            counts = {t: p.get_subscription_count() for t, p in pubs.items()}
+            print(f'subscribers never all there: {counts}', file=sys.stderr)
             return 3
         time.sleep(0.05)
     time.sleep(0.3)

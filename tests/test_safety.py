@@ -63,25 +63,32 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
 
 
 def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
-    clean = run_graph(load('experiment').with_seed(6), duration=10.0, mode='lockstep',
+    clean = run_graph(load('experiment').with_seed(6), duration=40.0, mode='lockstep',
                       bag=tmp_path / 'clean', progress=False)
     domain = Domain()
     domain_id = domain.id
     domain.release()   # tsm-launch takes it; the injector joins the same domain
     bag = tmp_path / 'dirty'
-    launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '6',
-                               '--duration', '10', '--bag', str(bag), '--domain-id', str(domain_id),
-                               '--no-progress', '--json'],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=str(tmp_path / 'log'))
+    # The injector starts first and fires as soon as the nodes subscribe, so it cannot
+    # miss a short run on a slow machine.
+    injector = subprocess.Popen([sys.executable, str(HERE / 'injector.py'), '25'], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '6',
+                               '--duration', '40', '--bag', str(bag), '--domain-id', str(domain_id),
+                               '--no-progress', '--json'],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     try:
-        inj = subprocess.run([sys.executable, str(HERE / 'injector.py'), '25'], env=env,
-                             capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        inj_out, inj_err = injector.communicate(timeout=120)
         out, err = launch.communicate(timeout=300)
     finally:
         reap(launch)
-    assert inj.returncode == 0, inj.stderr
+        if injector.poll() is None:
+            injector.kill()
+            injector.wait()
+    inj = subprocess.CompletedProcess(injector.args, injector.returncode, inj_out, inj_err)
+    assert inj.returncode == 0, (inj.stderr, err[-2000:])
     assert int(inj.stdout.strip()) == 200
     assert launch.returncode == 0, err
     dirty = json.loads(out.strip().splitlines()[-1])
@@ -90,7 +97,7 @@ def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
     truth = read_series(bag, [c.TRUTH])[c.TRUTH]
     assert np.all(np.isfinite(truth.position)) and np.all(np.isfinite(truth.velocity))
     np.testing.assert_array_equal(read_series(clean.bag, [c.COMMAND])[c.COMMAND].effort,
-                                  read_series(bag, [c.COMMAND])[c.COMMAND].effort[:1000])
+                                  read_series(bag, [c.COMMAND])[c.COMMAND].effort[:4000])
     events = diagnostics(bag)
     last = {}
     for _, name, _, _, values in events:
