@@ -5,7 +5,7 @@ PKGS    := tsm_msgs_py tsm_plant tsm_estimator tsm_controller tsm_tools
 STAMP   := $(VENV)/.installed
 PYTHON  ?= python3
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test bench table clean
 
 $(STAMP): requirements.lock $(foreach p,$(PKGS),$(p)/setup.py)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,15 @@ bench: $(STAMP)
 	$(PY) benchmarks/graph_speed.py --realtime 120
 	$(PY) benchmarks/soak.py --duration 3600
 	$(PY) benchmarks/analysis_speed.py
+
+# The paper's experiment table from 11 bags, and the README's figures.
+TABLE := bags/table
+table: $(STAMP)
+	rm -rf $(TABLE) $(TABLE)-figures
+	$(VENV)/bin/tsm-launch --scenario experiment --seed 1 --trials 5 --bag $(TABLE) --no-progress
+	$(VENV)/bin/tsm-launch --scenario experiment-varied --seed 1 --trials 5 --bag $(TABLE) --no-progress
+	$(VENV)/bin/tsm-launch --scenario no-compensation --seed 1 --bag $(TABLE)/no-compensation-s1 --no-progress
+	$(VENV)/bin/tsm-analyze $(TABLE)/* --check tsm_tools/tsm_tools/limits/paper.yaml --plot $(TABLE)-figures
 
 clean:
 	rm -rf $(VENV) ros2_ws/build ros2_ws/install ros2_ws/log
