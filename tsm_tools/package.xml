@@ -13,6 +13,10 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <!-- rosbags and mcap come from PyPI (requirements.txt); rosdep has no keys for them. -->
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

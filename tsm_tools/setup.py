@@ -11,7 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     package_data={'tsm_tools': ['scenarios/*.yaml', 'limits/*.yaml']},
-    install_requires=['setuptools', 'pyyaml', 'numpy'],
+    install_requires=['setuptools', 'pyyaml', 'numpy', 'rosbags', 'mcap', 'matplotlib', 'tqdm'],
     zip_safe=True,
     maintainer='TSM control stack maintainers',
     maintainer_email='maintainers@tsm-control.org',
