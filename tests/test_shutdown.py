@@ -39,9 +39,10 @@ def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
     k = min(s.size for s in stamps.values())
     assert k > 500
     for topic, s in stamps.items():
-        # Every sample up to the stop, on every topic, without a gap.
-        assert s.size == k, (topic, s.size, k)
-        assert np.array_equal(s, np.arange(k, dtype=np.int64) * 10_000_000), topic
+        # Every sample up to the stop on every topic, without a gap. Only the sample the
+        # plant published as it was stopped may be unanswered (no estimate or command yet).
+        assert s.size - k <= 1, (topic, s.size, k)
+        assert np.array_equal(s, np.arange(s.size, dtype=np.int64) * 10_000_000), topic
     # No node is left behind.
     assert not children(proc.pid)
 

@@ -131,6 +131,9 @@ def declare_peers(node: Node, default: Sequence[str]) -> Peers:
     return Peers.parse(names)
 
 
+_EVENTS = frozenset(t.name for t in contract.EVENT_TOPICS)   # events need no wiring to start
+
+
 class ReadyGate:
     """Announce this node on /tsm/ready once its own publishers and subscriptions are wired.
 
@@ -163,7 +166,7 @@ class ReadyGate:
 
     def wired(self) -> bool:
         roles = self.peers.roles
-        events = {t.name for t in contract.EVENT_TOPICS}   # events need no wiring to start
+        events = _EVENTS
         for topic, pub in self.publishers.items():
             if topic in events:
                 continue

@@ -161,12 +161,8 @@ def _int(text: str) -> int:
 def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:
     """Every limit a bag breaks, one line each (empty when all hold)."""
     broken = []
-    means: dict[str, float] = {}
-    for r in reports:
-        means.setdefault(r.scenario, [])  # type: ignore[arg-type]
-    for scen in means:
-        vals = [r.mse_encoder for r in reports if r.scenario == scen]
-        means[scen] = float(np.mean(vals))
+    means = {scen: float(np.mean([r.mse_encoder for r in reports if r.scenario == scen]))
+             for scen in {r.scenario for r in reports}}
     for r in reports:
         rule = limits.get(r.scenario)
         if not isinstance(rule, dict):

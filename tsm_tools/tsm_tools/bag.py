@@ -80,12 +80,9 @@ def decode_joint_state(raw: bytes) -> tuple[int, tuple[str, ...], tuple[float, .
     return sec * 1_000_000_000 + nsec, names, arrays[0], arrays[1], arrays[2]
 
 
-def _gather(part, offsets: np.ndarray, width: int) -> np.ndarray:
-    """(n, width) bytes of every message of ``part`` at ``offsets`` past each message start."""
-    idx = (part.start[:, None] + offsets[None, :]) if offsets.ndim else None
-    if idx is None:
-        idx = part.start[:, None] + (int(offsets) + np.arange(width))[None, :]
-    return part.buf[idx]
+def _block(part, size: int) -> np.ndarray:
+    """(n, size) bytes: the first ``size`` bytes of every message of ``part``."""
+    return part.buf[part.start[:, None] + np.arange(size)[None, :]]
 
 
 def decode_parts(topic: str, parts: list) -> 'Series':
@@ -123,7 +120,7 @@ def decode_parts(topic: str, parts: list) -> 'Series':
         dropped += int((~ok).sum())
         if not sub.start.size:
             continue
-        block = _gather(sub, np.int64(0), size).reshape(-1, size)
+        block = _block(sub, size)
         same = np.all(block[:, 12:names_end] == head[None, :], axis=1)
         dropped += int((~same).sum())
         block = block[same]

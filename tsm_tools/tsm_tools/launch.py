@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import argparse
 import fcntl
+import hashlib
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -220,7 +222,6 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     extra = {'scenario': scenario.name, 'seed': str(scenario.plant.seed), 'mode': mode,
              'controller': scenario.controller.kind, 'estimator': scenario.estimator.kind,
              'duration_s': repr(duration), 'parameters': json.dumps(scenario.node_parameters, sort_keys=True)}
-    import hashlib
     extra['parameter_digest'] = hashlib.sha256(extra['parameters'].encode()).hexdigest()[:16]
     domain = Domain(domain_id)
     work = Path(tempfile.mkdtemp(prefix='tsm-run-'))
@@ -303,7 +304,6 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                         f'the recorder held every sample up to t = {held:.2f} s); '
                         f'the other nodes were stopped and the bag {bag} finalized'
                         f'\n  node logs: {work}\n  last lines of {failed.name}:\n{failed.tail()}')
-    import shutil
     shutil.rmtree(work, ignore_errors=True)
     if interrupted:
         raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, bag {bag} finalized')

@@ -104,17 +104,26 @@ def _message_row(body: memoryview, start: int, length: int) -> tuple[int, tuple[
     return cid, (log, start + MESSAGE_HEADER, length - 22)
 
 
-def _walk(buf: np.ndarray, raw: memoryview, scan: Scan, schemas: dict) -> dict[int, list[tuple[int, int, int]]]:
-    """Walk records of an unindexed chunk; message bodies as (log_time, start, length)."""
-    found: dict[int, list[tuple[int, int, int]]] = {}
-    pos, end = 0, len(raw)
+def _records(raw: memoryview, start: int, scan: Scan):
+    """(position, opcode, length, body) of each complete record from ``start`` on.
+
+    A record cut short ends the walk and marks the scan truncated.
+    """
+    pos, end = start, len(raw)
     while pos + 9 <= end:
         op = raw[pos]
         (length,) = _U64.unpack_from(raw, pos + 1)
         if pos + 9 + length > end:
             scan.truncated = True
-            break
-        body = raw[pos + 9:pos + 9 + length]
+            return
+        yield pos, op, length, raw[pos + 9:pos + 9 + length]
+        pos += 9 + length
+
+
+def _walk(raw: memoryview, scan: Scan, schemas: dict) -> dict[int, list[tuple[int, int, int]]]:
+    """Walk records of an unindexed chunk; message bodies as (log_time, start, length)."""
+    found: dict[int, list[tuple[int, int, int]]] = {}
+    for pos, op, length, body in _records(raw, 0, scan):
         if op == OP_MESSAGE and length >= 22:
             cid, row = _message_row(body, pos, length)
             found.setdefault(cid, []).append(row)
@@ -122,7 +131,6 @@ def _walk(buf: np.ndarray, raw: memoryview, scan: Scan, schemas: dict) -> dict[i
             _schema(body, scan, schemas)
         elif op == OP_CHANNEL:
             _channel(body, scan, schemas)
-        pos += 9 + length
     return found
 
 
@@ -140,7 +148,6 @@ def scan(path: Path) -> Scan:
         raise McapFormatError('not an MCAP file (bad magic)')
     out = Scan()
     schemas: dict[int, tuple[str, str, bytes]] = {}
-    pos, end = len(MAGIC), data.size
     pending: tuple[np.ndarray, memoryview] | None = None     # last chunk, until its index
     indexes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     u64 = np.dtype('<u8')
@@ -160,16 +167,10 @@ def scan(path: Path) -> Scan:
                 out.parts.setdefault(cid, []).append(
                     Part(cbuf, times.astype(np.int64), starts + MESSAGE_HEADER, lens))
         else:
-            _add(out, cbuf, _walk(cbuf, craw, out, schemas))
+            _add(out, cbuf, _walk(craw, out, schemas))
         pending, indexes = None, {}
 
-    while pos + 9 <= end:
-        op = data[pos]
-        (length,) = _U64.unpack_from(raw, pos + 1)
-        if pos + 9 + length > end:
-            out.truncated = True
-            break
-        body = raw[pos + 9:pos + 9 + length]
+    for pos, op, length, body in _records(raw, len(MAGIC), out):
         if op == OP_CHUNK:
             flush()
             (usize,) = _U64.unpack_from(body, 16)
@@ -201,7 +202,6 @@ def scan(path: Path) -> Scan:
             break
         else:
             flush()
-        pos += 9 + length
     if not out.finished:
         out.truncated = True     # no data-end record: the writer never closed the file
     if pending is not None:
@@ -214,17 +214,13 @@ def scan(path: Path) -> Scan:
 
 def _walk_definitions(raw: memoryview, scan: Scan, schemas: dict) -> None:
     """Schema and channel records at the head of a chunk (rosbags writes them there)."""
-    pos, end = 0, len(raw)
-    while pos + 9 <= end:
-        op = raw[pos]
-        (length,) = _U64.unpack_from(raw, pos + 1)
+    for _, op, _, body in _records(raw, 0, Scan()):
         if op == OP_SCHEMA:
-            _schema(raw[pos + 9:pos + 9 + length], scan, schemas)
+            _schema(body, scan, schemas)
         elif op == OP_CHANNEL:
-            _channel(raw[pos + 9:pos + 9 + length], scan, schemas)
+            _channel(body, scan, schemas)
         elif op == OP_MESSAGE:
             return
-        pos += 9 + length
 
 
 def message_bytes(part: Part, i: int) -> bytes:

@@ -130,7 +130,7 @@ def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
 def _core_part(node: str, section: dict) -> dict:
     """The core group's share of a node section; node-level values are validated here too."""
     flat = flatten(section)
-    core = {k: v for k, v in flat.items()}
+    core = dict(flat)
     for cls, prefix in NODE_EXTRAS[node]:
         mine = {k[len(prefix):]: v for k, v in flat.items()
                 if k.startswith(prefix) and k[len(prefix):] in {n for n, _ in iter_specs(cls)}}
