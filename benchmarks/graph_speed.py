@@ -2,10 +2,11 @@
 
     .venv/bin/python benchmarks/graph_speed.py [--duration S] [--repeats N] [--realtime S]
 
-For each repeat: one ring run (benchmarks/ring.py, same executor as the nodes) and one
-`experiment` graph run with recording; the graph's rate is the plant's own stepping rate
-(first sample to last command, without process start-up). Goals: the graph at >= 4x
-real time (400 steps/s at 100 Hz) and >= 0.7 of the ring. With --realtime S, also a
+For each repeat: two ring runs (benchmarks/ring.py, same executor as the nodes: the
+nodes' message path of raw bytes, the goal's reference; and rclpy message objects, for
+context) and one `experiment` graph run with recording; the graph's rate is the plant's
+own stepping rate (first sample to last command, without process start-up). Goals: the
+graph at >= 4x real time (400 steps/s at 100 Hz) and >= 0.7 of the (bytes) ring. With --realtime S, also a
 realtime run of S seconds: late commands and loop latency (sample stamp -> command
 received) p50/p99. A measurement, not a test.
 """
@@ -43,15 +44,20 @@ def main() -> int:
     args = ap.parse_args()
     executor = os.environ.get('TSM_EXECUTOR', 'events')
     work = Path(tempfile.mkdtemp(prefix='tsm-bench-'))
-    rings, graphs = [], []
+    rings, object_rings, graphs = [], [], []
+    steps = int(args.duration * 100)
     for i in range(args.repeats):
-        rings.append(run_ring(int(args.duration * 100), executor))
+        rings.append(run_ring(steps, executor, 'bytes'))
+        object_rings.append(run_ring(steps, executor, 'objects'))
         graphs.append(graph_rate(args.duration, work, f'g{i}'))
-        print(f'repeat {i + 1}: ring {rings[-1]:6.0f} steps/s, graph {graphs[-1]:6.0f} steps/s '
-              f'({graphs[-1] / 100:.1f}x real time, {graphs[-1] / rings[-1]:.2f} of the ring)', flush=True)
+        print(f'repeat {i + 1}: ring {rings[-1]:6.0f} steps/s (objects {object_rings[-1]:6.0f}), '
+              f'graph {graphs[-1]:6.0f} steps/s ({graphs[-1] / 100:.1f}x real time, '
+              f'{graphs[-1] / rings[-1]:.2f} of the ring)', flush=True)
     ring, graph = statistics.median(rings), statistics.median(graphs)
+    obj = statistics.median(object_rings)
     print(f'median: ring {ring:.0f} steps/s, graph {graph:.0f} steps/s = {graph / 100:.1f}x real time '
-          f'(goal >= 4x), {graph / ring:.2f} of the ring (goal >= 0.7); executor: {executor}')
+          f'(goal >= 4x), {graph / ring:.2f} of the ring (goal >= 0.7; {graph / obj:.2f} of the '
+          f'message-object ring, {obj:.0f} steps/s); executor: {executor}')
     if args.realtime:
         r = run_graph(load('experiment'), duration=args.realtime, mode='realtime',
                       bag=work / 'realtime', progress=False)

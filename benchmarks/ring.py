@@ -1,10 +1,13 @@
 """A bare 3-process forwarding ring: the middleware's lockstep limit on this machine.
 
-    .venv/bin/python benchmarks/ring.py [--steps N] [--executor single|events]
+    .venv/bin/python benchmarks/ring.py [--steps N] [--executor single|events] [--messages bytes|objects]
 
-Process 0 publishes a stamped JointState on /ring/0; process 1 forwards it to /ring/1,
-process 2 to /ring/2, which process 0 receives before it sends the next one: one
-lockstep "step" per round trip, as the plant → estimator → controller loop does.
+Process 0 publishes a stamped JointState on /ring/hop0; process 1 forwards it to
+/ring/hop1, process 2 to /ring/hop2, which process 0 receives before it sends the next
+one: one lockstep "step" per round trip, as the plant → estimator → controller loop
+does. ``bytes`` (default): the nodes' own message path, raw subscriptions and
+pre-encoded bytes (tsm_msgs_py.cdr), the received bytes forwarded unchanged.
+``objects``: rclpy message objects, deserialized and serialized again on every hop.
 Prints steps per second.
 """
 
@@ -29,10 +32,12 @@ def make_executor(kind: str):
     return SingleThreadedExecutor()
 
 
-def node_main(index: int, steps: int, executor_kind: str) -> None:
+def node_main(index: int, steps: int, executor_kind: str, messages: str = 'bytes') -> None:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
+
+    from tsm_msgs_py.cdr import encode_joint_state
     rclpy.init()
     node = rclpy.create_node(f'ring_{index}')
     qos = QoSProfile(depth=QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
@@ -40,6 +45,9 @@ def node_main(index: int, steps: int, executor_kind: str) -> None:
     state = {'k': 0, 't0': 0.0, 'done': False}
 
     def send(k: int) -> None:
+        if messages == 'bytes':
+            pub.publish(encode_joint_state(k * 10_000_000, ('actuator', 'joint'), position=(float(k), 0.0)))
+            return
         msg = JointState()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 10_000_000, 1_000_000_000)
         msg.name = ['actuator', 'joint']
@@ -57,7 +65,8 @@ def node_main(index: int, steps: int, executor_kind: str) -> None:
             return
         send(state['k'])
 
-    node.create_subscription(JointState, f'/ring/hop{(index - 1) % 3}', on_msg, qos)
+    node.create_subscription(JointState, f'/ring/hop{(index - 1) % 3}', on_msg, qos,
+                             raw=messages == 'bytes')
     ex = make_executor(executor_kind)
     ex.add_node(node)
     if index == 0:
@@ -79,14 +88,15 @@ def node_main(index: int, steps: int, executor_kind: str) -> None:
     rclpy.try_shutdown()
 
 
-def run_ring(steps: int, executor_kind: str) -> float:
+def run_ring(steps: int, executor_kind: str, messages: str = 'bytes') -> float:
     """Steps per second of one ring run on a private ROS domain."""
     from tsm_tools.launch import Domain
     domain = Domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=tempfile.mkdtemp(prefix='ring-logs-'))
     cmd = [sys.executable, __file__, '--node']
-    procs = [subprocess.Popen(cmd + [str(i), '--steps', str(steps), '--executor', executor_kind],
+    procs = [subprocess.Popen(cmd + [str(i), '--steps', str(steps), '--executor', executor_kind,
+                               '--messages', messages],
                               env=env, stdout=subprocess.PIPE, text=True) for i in (1, 2, 0)]
     try:
         out, _ = procs[2].communicate(timeout=600)
@@ -105,11 +115,13 @@ def main() -> int:
     ap.add_argument('--node', type=int)
     ap.add_argument('--steps', type=int, default=2000)
     ap.add_argument('--executor', choices=('single', 'events'), default='single')
+    ap.add_argument('--messages', choices=('bytes', 'objects'), default='bytes')
     args = ap.parse_args()
     if args.node is not None:
-        node_main(args.node, args.steps, args.executor)
+        node_main(args.node, args.steps, args.executor, args.messages)
         return 0
-    print(f'ring ({args.executor} executor): {run_ring(args.steps, args.executor):.0f} steps/s')
+    rate = run_ring(args.steps, args.executor, args.messages)
+    print(f'ring ({args.executor} executor, {args.messages}): {rate:.0f} steps/s')
     return 0
 
 

@@ -2,7 +2,7 @@
 
     python injector.py COUNT   (ROS_DOMAIN_ID etc. from the environment)
 
-Waits until the plant and the estimator subscribe, then sends COUNT of each kind on each
+Waits until the plant and the estimator subscribe and the run has started, then sends COUNT of each kind on each
 topic: NaN, Inf, a wrong-length array and unknown joint names. Stamps are 900 s and up,
 outside any test run, so the analysis can tell them apart. Prints the number sent.
 """
@@ -30,7 +30,15 @@ def main() -> int:
             print(f'subscribers never all there: {counts}', file=sys.stderr)
             return 3
         time.sleep(0.05)
-    time.sleep(0.3)
+    # Fire once the run is under way: every node is wired then, /diagnostics included.
+    from rosgraph_msgs.msg import Clock
+    started = []
+    node.create_subscription(Clock, c.CLOCK, started.append, qos)
+    while not started:
+        if time.monotonic() > deadline:
+            print('the run never started (no /clock)', file=sys.stderr)
+            return 3
+        rclpy.spin_once(node, timeout_sec=0.05)
     sent = 0
     base = 900 * 10**9
     for i in range(count):

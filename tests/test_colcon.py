@@ -31,8 +31,9 @@ def workspace(tmp_path_factory):
     return out
 
 
-def test_colcon_lists_the_packages_as_ament_python():
-    out = subprocess.run([str(COLCON), 'list', '--base-paths', str(ROOT / 'ros2_ws' / 'src')],
+def test_colcon_lists_the_packages_as_ament_python(tmp_path):
+    out = subprocess.run([str(COLCON), '--log-base', str(tmp_path / 'log'), 'list',
+                          '--base-paths', str(ROOT / 'ros2_ws' / 'src')],
                          capture_output=True, text=True, timeout=120)
     lines = sorted(out.stdout.splitlines())
     assert [line.split()[0] for line in lines] == list(PACKAGES)

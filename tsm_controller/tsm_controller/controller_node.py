@@ -4,7 +4,7 @@ Reacts to each estimate; the command, reference and controller state carry its s
 
 Watchdog: when no fresh estimate has come for ``watchdog.periods`` control periods, the
 node commands zero torque, warns once, counts the event and reports it on /diagnostics;
-it resumes with the first fresh estimate. Time is the sample clock: /clock in lockstep
+it resumes with the first fresh estimate. Time is the sample clock: the node's sim time in lockstep
 (the plant keeps stepping on its command time-out), a steady wall clock in realtime.
 """
 
@@ -20,6 +20,7 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_estimator.velocity_estimator import Estimate
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
 from tsm_msgs_py.node_support import (
     InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 from tsm_controller.watchdog import WatchdogParams
@@ -37,7 +38,7 @@ class ControllerNode(TsmNode):
                      for t in (c.COMMAND, c.REFERENCE, c.CONTROLLER_STATE)}
         self.watchdog = ParameterGroup(self, WatchdogParams, prefix='watchdog.',
                                        on_change=self._set_watchdog).value
-        self.sub = self.create_subscription(JointState, c.ESTIMATE, self.on_estimate, qos)
+        self.sub = self.create_subscription(JointState, c.ESTIMATE, self.on_estimate, qos, raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.DIAGNOSTICS, qos)
         self.pubs[c.DIAGNOSTICS] = self.diag
         self.gate = ReadyGate(self, c.CONTROLLER, peers)
@@ -50,8 +51,13 @@ class ControllerNode(TsmNode):
         self.tripped = False
         self.trips = 0
         if self.get_parameter('use_sim_time').value:
-            from rosgraph_msgs.msg import Clock
-            self.create_subscription(Clock, c.CLOCK, self.on_clock, qos)
+            # Every /clock update the node's TimeSource applies is a forward jump: the
+            # watchdog rides on it instead of a second /clock subscription.
+            from rclpy.clock import JumpThreshold
+            from rclpy.duration import Duration
+            self._jump = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
+                              on_clock_change=False), post_callback=self.on_clock)
         else:
             from rclpy.clock import Clock as RosClock, ClockType
             self.create_timer(self.config.period, self.on_wall_tick,
@@ -61,8 +67,8 @@ class ControllerNode(TsmNode):
         self.watchdog = params
 
     # -- watchdog ---------------------------------------------------------------------
-    def on_clock(self, msg) -> None:
-        now = c.stamp_to_ns(msg.clock)
+    def on_clock(self, _jump) -> None:
+        now = self.get_clock().now().nanoseconds
         n = self.watchdog.periods
         if n and self.last_ns is not None and now - self.last_ns >= n * self.period_ns:
             self.trip(now)
@@ -81,7 +87,7 @@ class ControllerNode(TsmNode):
                                       'periods, commanding zero torque')
             self.diag.publish(c.diagnostic(stamp_ns, self.get_name(), 2, 'watchdog tripped: zero torque',
                                            {'trips': self.trips, 'last_estimate_ns': self.last_ns}))
-        self.pubs[c.COMMAND].publish(c.joint_state(stamp_ns, c.COMMAND_NAMES, effort=(0.0,)))
+        self.pubs[c.COMMAND].publish(encode_joint_state(stamp_ns, c.COMMAND_NAMES, effort=(0.0,)))
 
     def reconfigure(self, config: ControllerConfig) -> None:
         """New gains take effect on the next sample; adaptive states are kept."""
@@ -92,8 +98,13 @@ class ControllerNode(TsmNode):
         self.reference = Reference(config.reference)
         self.config = config
 
-    def on_estimate(self, msg: JointState) -> None:
-        ns = c.stamp_to_ns(msg.header.stamp)
+    def on_estimate(self, raw: bytes) -> None:
+        try:
+            msg = decode_joint_state(raw)
+        except CdrError as exc:
+            self.guard.reject('malformed', str(exc), self.last_ns or 0)
+            return
+        ns = msg.stamp_ns
         try:
             pos = c.fields(msg, c.ESTIMATE_NAMES, 'position')
             vel = c.fields(msg, c.ESTIMATE_NAMES, 'velocity')
@@ -113,12 +124,12 @@ class ControllerNode(TsmNode):
         ref = self.reference.sample(ns / 1e9)
         fb = Feedback(actuator=Estimate(pos[0], vel[0], acc[0]), joint=Estimate(pos[1], vel[1], acc[1]))
         u = self.controller.update(ref, fb)
-        self.pubs[c.COMMAND].publish(c.joint_state(ns, c.COMMAND_NAMES, effort=(u,)))
-        self.pubs[c.REFERENCE].publish(c.joint_state(
+        self.pubs[c.COMMAND].publish(encode_joint_state(ns, c.COMMAND_NAMES, effort=(u,)))
+        self.pubs[c.REFERENCE].publish(encode_joint_state(
             ns, c.REFERENCE_NAMES, position=(ref.position,), velocity=(ref.velocity,),
             effort=(ref.acceleration,)))
         diag = self.controller.diagnostics()
-        self.pubs[c.CONTROLLER_STATE].publish(c.joint_state(ns, list(diag), position=list(diag.values())))
+        self.pubs[c.CONTROLLER_STATE].publish(encode_joint_state(ns, tuple(diag), position=tuple(diag.values())))
 
 
 def main(args: list[str] | None = None) -> int:

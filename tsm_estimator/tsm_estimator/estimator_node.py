@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
 from tsm_msgs_py.node_support import (
     InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 
@@ -23,7 +24,7 @@ class EstimatorNode(TsmNode):
         self.actuator, self.joint = make_estimator(self.config), make_estimator(self.config)
         qos = c.qos_profile()
         self.pub = self.create_publisher(JointState, c.ESTIMATE, qos)
-        self.sub = self.create_subscription(JointState, c.ENCODERS, self.on_encoders, qos)
+        self.sub = self.create_subscription(JointState, c.ENCODERS, self.on_encoders, qos, raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.DIAGNOSTICS, qos)
         self.gate = ReadyGate(self, c.ESTIMATOR, peers)
         self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
@@ -38,8 +39,13 @@ class EstimatorNode(TsmNode):
             est.params = getattr(config, config.kind)
         self.config = config
 
-    def on_encoders(self, msg: JointState) -> None:
-        ns = c.stamp_to_ns(msg.header.stamp)
+    def on_encoders(self, raw: bytes) -> None:
+        try:
+            msg = decode_joint_state(raw)
+        except CdrError as exc:
+            self.guard.reject('malformed', str(exc), self.last[0] if self.last else 0)
+            return
+        ns = msg.stamp_ns
         try:
             x_a, x_j = c.fields(msg, c.ENCODER_NAMES, 'position')
         except c.ContractError as exc:
@@ -56,7 +62,7 @@ class EstimatorNode(TsmNode):
                 return
         self.last = (ns, x_a, x_j)
         a, j = self.actuator.update(x_a), self.joint.update(x_j)
-        self.pub.publish(c.joint_state(
+        self.pub.publish(encode_joint_state(
             ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
             velocity=(a.velocity, j.velocity), effort=(a.acceleration, j.acceleration)))
 

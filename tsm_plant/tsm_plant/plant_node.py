@@ -21,6 +21,7 @@ import time
 from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_clock, encode_joint_state
 from tsm_msgs_py.node_support import (
     InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
@@ -44,7 +45,7 @@ class PlantNode(TsmNode):
             (c.CLOCK, c.CLOCK_TYPE), (c.ENCODERS, c.JOINT_STATE), (c.LOADCELLS, c.JOINT_STATE),
             (c.TRUTH, c.JOINT_STATE), (c.PLANT_STATE, c.JOINT_STATE),
             (c.DIAGNOSTICS, c.DIAGNOSTIC_TYPE))}
-        self.sub = self.create_subscription(JointState, c.COMMAND, self.on_command, qos)
+        self.sub = self.create_subscription(JointState, c.COMMAND, self.on_command, qos, raw=True)
         # Backpressure from the recorder (lockstep only): see contract.RECORDER_LEAD.
         self.recorder_ns: int | None = -1 if c.RECORDER in peers.roles else None
         self.held = False
@@ -86,14 +87,14 @@ class PlantNode(TsmNode):
         k = self.plant.step_index
         ns = c.sample_ns(k, self.params.period)
         if self.lockstep:
-            self.pubs[c.CLOCK].publish(c.clock(ns))
+            self.pubs[c.CLOCK].publish(encode_clock(ns))
         m, tr = self.plant.measure(), self.plant.truth()
-        self.pubs[c.ENCODERS].publish(c.joint_state(ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
-        self.pubs[c.LOADCELLS].publish(c.joint_state(ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
-        self.pubs[c.TRUTH].publish(c.joint_state(
+        self.pubs[c.ENCODERS].publish(encode_joint_state(ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
+        self.pubs[c.LOADCELLS].publish(encode_joint_state(ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
+        self.pubs[c.TRUTH].publish(encode_joint_state(
             ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
             effort=(tr.distal_torque, tr.applied_torque)))
-        self.pubs[c.PLANT_STATE].publish(c.joint_state(ns, c.PLANT_STATE_NAMES, position=(
+        self.pubs[c.PLANT_STATE].publish(encode_joint_state(ns, c.PLANT_STATE_NAMES, position=(
             tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
             self.plant.saturations, self.faults, self.late, self.guard.total,
             self.latencies[-1] if self.latencies else 0.0)))
@@ -130,8 +131,13 @@ class PlantNode(TsmNode):
             self.publish_sample()
 
     # -- commands ---------------------------------------------------------------------
-    def on_command(self, msg: JointState) -> None:
-        ns = c.stamp_to_ns(msg.header.stamp)
+    def on_command(self, raw: bytes) -> None:
+        try:
+            msg = decode_joint_state(raw)
+        except CdrError as exc:
+            self.guard.reject('malformed', str(exc), self.waiting_ns or 0)
+            return
+        ns = msg.stamp_ns
         try:
             (u,) = c.fields(msg, c.COMMAND_NAMES, 'effort')
         except c.ContractError as exc:

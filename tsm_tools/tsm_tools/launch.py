@@ -37,6 +37,9 @@ PROG = 'tsm-launch'
 MODULES = {c.PLANT: 'tsm_plant.plant_node', c.ESTIMATOR: 'tsm_estimator.estimator_node',
            c.CONTROLLER: 'tsm_controller.controller_node', c.RECORDER: 'tsm_tools.recorder_node'}
 START_ORDER = (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT)
+# The recorder yields the CPU to the control loop (it lags safely: lockstep backpressure,
+# a 10 s QoS history in realtime).
+NICE = {c.RECORDER: 10}
 DOMAIN_RANGE = range(1, 200)
 LOCK_DIR = Path(tempfile.gettempdir()) / 'tsm-launch-domains'
 
@@ -168,6 +171,11 @@ class Graph:
                 [sys.executable, '-m', MODULES[role], '--ros-args', '--params-file', str(params_file)],
                 cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                 start_new_session=True)
+            if role in NICE:
+                try:   # set before rclpy starts its threads, which inherit it
+                    os.setpriority(os.PRIO_PROCESS, proc.pid, NICE[role])
+                except OSError:
+                    pass
             node = NodeProcess(role, proc, log)
             sink = log.open('w')
             threading.Thread(target=_pump, args=(proc.stdout, sink, self._line_handler(node)),

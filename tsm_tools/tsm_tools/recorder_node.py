@@ -131,7 +131,7 @@ class RecorderNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_recorder', RecorderNode, args, drain=0.3, executor='single')
+    return main_for('tsm_recorder', RecorderNode, args, drain=0.3, executor='draining')
 
 
 if __name__ == '__main__':

@@ -1,0 +1,90 @@
+"""The hand-written CDR codec against rosbags' serializer and rclpy's (de)serializer."""
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py.cdr import (
+    CdrError, decode_clock, decode_joint_state, encode_clock, encode_joint_state)
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+LAYOUTS = [
+    (('actuator', 'joint'), (0.25, -1.5), (), ()),
+    (('actuator',), (), (), (0.125,)),
+    (('joint', 'actuator'), (1.0, 2.0), (3.0, 4.0), (5.0, 6.0)),
+    (('tendon_1', 'tendon_2'), (), (), (10.5, 11.25)),
+    (('xyz', 'joint'), (1.0,), (2.0, 3.0, 4.0), (5.0,)),
+    ((), (), (), ()),
+    (('a', 'bb', 'ccc', 'dddd', 'eeeee'), (1.0, 2.0, 3.0, 4.0, 5.0), (), (math.nan,) * 5),
+    (c.PLANT_STATE_NAMES, tuple(range(10)), (), ()),
+]
+STAMP = 123_456_789_012
+
+
+def rosbags_bytes(names, position, velocity, effort, stamp_ns=STAMP, frame_id=''):
+    t = STORE.types['builtin_interfaces/msg/Time'](*divmod(stamp_ns, 1_000_000_000))
+    msg = STORE.types['sensor_msgs/msg/JointState'](
+        header=STORE.types['std_msgs/msg/Header'](stamp=t, frame_id=frame_id), name=list(names),
+        position=np.array(position, float), velocity=np.array(velocity, float),
+        effort=np.array(effort, float))
+    return bytes(STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
+
+
+@pytest.mark.parametrize('names,position,velocity,effort', LAYOUTS)
+def test_joint_state_bytes_equal_rosbags_serializer(names, position, velocity, effort):
+    ours = encode_joint_state(STAMP, names, position=position, velocity=velocity, effort=effort)
+    assert ours == rosbags_bytes(names, position, velocity, effort)
+
+
+@pytest.mark.parametrize('names,position,velocity,effort', LAYOUTS)
+def test_rclpy_reads_what_we_write_and_we_read_what_rclpy_writes(names, position, velocity, effort):
+    ours = encode_joint_state(STAMP, names, position=position, velocity=velocity, effort=effort)
+    msg = deserialize_message(ours, JointState)
+    assert tuple(msg.name) == names and c.stamp_to_ns(msg.header.stamp) == STAMP
+    np.testing.assert_array_equal(msg.effort, effort)
+    back = decode_joint_state(serialize_message(msg))
+    assert back.stamp_ns == STAMP and back.name == names and back.frame_id == ''
+    np.testing.assert_array_equal(back.position, position)
+    np.testing.assert_array_equal(back.velocity, velocity)
+    np.testing.assert_array_equal(back.effort, effort)
+
+
+def test_decode_reads_a_frame_id_and_contract_fields_accept_the_result():
+    raw = rosbags_bytes(c.ENCODER_NAMES, (0.5, 0.25), (), (), frame_id='rig_7')
+    data = decode_joint_state(raw)
+    assert data.frame_id == 'rig_7'
+    assert c.fields(data, c.ENCODER_NAMES, 'position') == (0.5, 0.25)
+    with pytest.raises(c.ContractError, match='velocity has 0 values'):
+        c.fields(data, c.ENCODER_NAMES, 'velocity')
+
+
+def test_clock_round_trip():
+    raw = encode_clock(5_000_000_123)
+    assert raw == serialize_message(c.clock(5_000_000_123))
+    assert decode_clock(raw) == 5_000_000_123
+    assert c.stamp_to_ns(deserialize_message(raw, Clock).clock) == 5_000_000_123
+
+
+@pytest.mark.parametrize('cut', [3, 10, 17, 30, 60, 83])
+def test_truncated_joint_state_is_refused(cut):
+    raw = encode_joint_state(STAMP, c.ENCODER_NAMES, position=(1.0, 2.0))
+    assert len(raw) == 84
+    with pytest.raises(CdrError, match='truncated|malformed|NUL|exceeds|encapsulation'):
+        decode_joint_state(raw[:cut])
+
+
+def test_big_endian_and_absurd_counts_are_refused():
+    raw = bytearray(encode_joint_state(STAMP, c.ENCODER_NAMES, position=(1.0, 2.0)))
+    with pytest.raises(CdrError, match='not little-endian CDR'):
+        decode_joint_state(b'\x00\x00' + bytes(raw[2:]))
+    raw[20:24] = (10**6).to_bytes(4, 'little')   # the name count
+    with pytest.raises(CdrError, match='name count 1000000 exceeds'):
+        decode_joint_state(bytes(raw))
+    with pytest.raises(CdrError, match='truncated Clock'):
+        decode_clock(b'\x00\x01\x00\x00\x01')
