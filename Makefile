@@ -24,6 +24,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py
 	$(PY) benchmarks/graph_speed.py --realtime 120
+	$(PY) benchmarks/publish_cost.py
 	$(PY) benchmarks/soak.py --duration 3600
 	$(PY) benchmarks/analysis_speed.py
 

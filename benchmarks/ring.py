@@ -104,7 +104,11 @@ def run_ring(steps: int, executor_kind: str, messages: str = 'bytes') -> float:
         for p in procs[:2]:
             p.terminate()
         for p in procs[:2]:
-            p.wait(timeout=10)
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:   # a forwarder stuck in shutdown
+                p.kill()
+                p.wait()
         domain.release()
     result = json.loads(out.strip().splitlines()[-1])
     return result['steps'] / result['seconds']

@@ -88,3 +88,42 @@ def test_big_endian_and_absurd_counts_are_refused():
         decode_joint_state(bytes(raw))
     with pytest.raises(CdrError, match='truncated Clock'):
         decode_clock(b'\x00\x01\x00\x00\x01')
+
+
+def test_input_guard_counts_undecodable_bytes_as_malformed():
+    from tsm_msgs_py.node_support import InputGuard
+
+    class Logger:
+        def __init__(self):
+            self.lines = []
+
+        def warning(self, text):
+            self.lines.append(text)
+
+    class Node:
+        def __init__(self):
+            self.logger = Logger()
+
+        def get_logger(self):
+            return self.logger
+
+        def get_name(self):
+            return 'tsm_plant'
+
+    class Pub:
+        def __init__(self):
+            self.sent = []
+
+        def publish(self, msg):
+            self.sent.append(msg)
+
+    node, pub = Node(), Pub()
+    guard = InputGuard(node, 'command', pub)
+    good = encode_joint_state(STAMP, c.COMMAND_NAMES, effort=(0.5,))
+    assert guard.decode(good, 0).effort == (0.5,)
+    assert guard.decode(good[:9], 7) is None and guard.decode(b'junk', 7) is None
+    assert guard.counts == {'malformed': 2}
+    assert len(node.logger.lines) == 1 and 'rejected (malformed)' in node.logger.lines[0]
+    (diag,) = pub.sent
+    assert diag.status[0].message == 'command rejected: malformed'
+    assert c.stamp_to_ns(diag.header.stamp) == 7

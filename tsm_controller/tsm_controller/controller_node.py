@@ -20,7 +20,7 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_estimator.velocity_estimator import Estimate
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
+from tsm_msgs_py.cdr import encode_joint_state
 from tsm_msgs_py.node_support import (
     InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 from tsm_controller.watchdog import WatchdogParams
@@ -99,10 +99,8 @@ class ControllerNode(TsmNode):
         self.config = config
 
     def on_estimate(self, raw: bytes) -> None:
-        try:
-            msg = decode_joint_state(raw)
-        except CdrError as exc:
-            self.guard.reject('malformed', str(exc), self.last_ns or 0)
+        msg = self.guard.decode(raw, self.last_ns or 0)
+        if msg is None:
             return
         ns = msg.stamp_ns
         try:

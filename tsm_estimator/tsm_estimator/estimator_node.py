@@ -11,7 +11,7 @@ from sensor_msgs.msg import JointState
 
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
+from tsm_msgs_py.cdr import encode_joint_state
 from tsm_msgs_py.node_support import (
     InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 
@@ -40,10 +40,8 @@ class EstimatorNode(TsmNode):
         self.config = config
 
     def on_encoders(self, raw: bytes) -> None:
-        try:
-            msg = decode_joint_state(raw)
-        except CdrError as exc:
-            self.guard.reject('malformed', str(exc), self.last[0] if self.last else 0)
+        msg = self.guard.decode(raw, self.last[0] if self.last else 0)
+        if msg is None:
             return
         ns = msg.stamp_ns
         try:

@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from tsm_msgs_py import contract
+from tsm_msgs_py.cdr import CdrError, JointStateData, decode_joint_state
 from tsm_msgs_py.params import (
     ParameterError, build, check_value, describe_field, iter_specs, to_flat)
 
@@ -360,6 +361,14 @@ class InputGuard:
     @property
     def total(self) -> int:
         return sum(self.counts.values())
+
+    def decode(self, raw: bytes, stamp_ns: int) -> JointStateData | None:
+        """A received JointState's bytes decoded, or None after counting them as malformed."""
+        try:
+            return decode_joint_state(raw)
+        except CdrError as exc:
+            self.reject('malformed', str(exc), stamp_ns)
+            return None
 
     def reject(self, kind: str, detail: str, stamp_ns: int) -> None:
         n = self.counts.get(kind, 0) + 1

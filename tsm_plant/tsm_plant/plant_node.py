@@ -21,7 +21,7 @@ import time
 from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_clock, encode_joint_state
+from tsm_msgs_py.cdr import encode_clock, encode_joint_state
 from tsm_msgs_py.node_support import (
     InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
@@ -132,10 +132,8 @@ class PlantNode(TsmNode):
 
     # -- commands ---------------------------------------------------------------------
     def on_command(self, raw: bytes) -> None:
-        try:
-            msg = decode_joint_state(raw)
-        except CdrError as exc:
-            self.guard.reject('malformed', str(exc), self.waiting_ns or 0)
+        msg = self.guard.decode(raw, self.waiting_ns or 0)
+        if msg is None:
             return
         ns = msg.stamp_ns
         try:
