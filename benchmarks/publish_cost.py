@@ -17,6 +17,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 CASES = (('reliable',), ('best_effort',), ('reliable',) * 3, ('reliable', 'best_effort', 'best_effort'))
 
@@ -83,11 +84,10 @@ def main() -> int:
         p50, p90 = writer(args.writer, args.count)
         print(f'{p50:.1f} {p90:.1f}')
         return 0
-    from tsm_tools.launch import Domain
+    from tsm_tools.launch import Domain, child_env
     for case in CASES:
         domain = Domain()
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                   ROS_LOG_DIR=tempfile.mkdtemp(prefix='cost-logs-'))
+        env = child_env(domain.id, Path(tempfile.mkdtemp(prefix='cost-logs-')))
         me = [sys.executable, __file__, '--count', str(args.count)]
         readers = [subprocess.Popen(me + ['--reader', kind], env=env) for kind in case]
         try:

@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 QOS_DEPTH = 100
 
@@ -90,10 +90,9 @@ def node_main(index: int, steps: int, executor_kind: str, messages: str = 'bytes
 
 def run_ring(steps: int, executor_kind: str, messages: str = 'bytes') -> float:
     """Steps per second of one ring run on a private ROS domain."""
-    from tsm_tools.launch import Domain
+    from tsm_tools.launch import Domain, child_env
     domain = Domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain.id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_LOG_DIR=tempfile.mkdtemp(prefix='ring-logs-'))
+    env = child_env(domain.id, Path(tempfile.mkdtemp(prefix='ring-logs-')))
     cmd = [sys.executable, __file__, '--node']
     procs = [subprocess.Popen(cmd + [str(i), '--steps', str(steps), '--executor', executor_kind,
                                '--messages', messages],

@@ -137,11 +137,19 @@ def decode_joint_state(raw: bytes) -> JointStateData:
     return JointStateData(sec * 1_000_000_000 + nsec, frame_id, tuple(names), *seqs)
 
 
+def stamp_ns(raw: bytes) -> int:
+    """header.stamp of a JointState (or any stamped message), or a Clock's time, in ns.
+
+    Unchecked: for bytes the middleware delivered on a typed topic.
+    """
+    sec, nsec = _STAMP.unpack_from(raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 def decode_clock(raw: bytes) -> int:
     """The time of a rosgraph_msgs/Clock, in ns."""
     try:
         _check_header(raw)
-        sec, nsec = _STAMP.unpack_from(raw, 4)
+        return stamp_ns(raw)
     except struct.error as exc:
         raise CdrError(f'truncated Clock: {exc}') from None
-    return sec * 1_000_000_000 + nsec

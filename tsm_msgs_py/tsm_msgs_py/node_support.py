@@ -9,6 +9,7 @@ import dataclasses
 import math
 import os
 import sys
+import time
 from typing import Any, Callable, Sequence, TypeVar
 
 import rclpy
@@ -193,9 +194,9 @@ def make_executor(kind: str | None = None):
 
     The events executor dispatches from C++ and is about twice as fast on the lockstep
     loop (benchmarks/ring.py measures both); TSM_EXECUTOR=single selects the other one.
-    The recorder always uses the SingleThreadedExecutor: under heavy load the events
-    executor was seen to stop serving some of its nine subscriptions, and a wait set
-    takes whatever is there.
+    ``draining`` is the recorder's :class:`DrainingExecutor` (under heavy load the
+    events executor was seen to stop serving some of its nine subscriptions; a wait set
+    takes whatever is there).
     """
     kind = kind or os.environ.get('TSM_EXECUTOR', 'events')
     if kind == 'single':
@@ -252,7 +253,6 @@ class DrainingExecutor:
                          s._callback_type is Subscription.CallbackType.WithMessageInfo) for s in subs]
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
-        import time
         pause = self._last_wait + self._interval - time.monotonic()
         if pause > 0:
             time.sleep(pause)
@@ -294,7 +294,6 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         # Our own SIGINT/SIGTERM handling: a callback is never cut in half (a sample is
         # published whole or not at all), and the spin loop ends between callbacks.
         import signal
-        import time
         from rclpy.signals import SignalHandlerOptions
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -8,7 +8,6 @@ messages, and on SIGINT/SIGTERM.
 from __future__ import annotations
 
 import json
-import struct
 import sys
 import time
 from dataclasses import dataclass
@@ -17,19 +16,11 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.cdr import stamp_ns
 from tsm_msgs_py.node_support import (
     ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for)
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter
-
-_STAMP = struct.Struct('<iI')
-
-
-def stamp_ns(raw: bytes) -> int:
-    """header.stamp (or Clock.clock) of a little-endian CDR message, in ns."""
-    sec, nsec = _STAMP.unpack_from(raw, 4)
-    return sec * 1_000_000_000 + nsec
-
 
 @dataclass(frozen=True)
 class RecorderParams(ParamGroup):
