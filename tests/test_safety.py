@@ -47,8 +47,12 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
         reap(proc)
     assert proc.returncode == 1
     assert 'tsm_estimator' in err.splitlines()[0]
-    s = read_series(bag, [c.ESTIMATE, c.COMMAND])
-    last_estimate = int(s[c.ESTIMATE].stamps[-1])
+    s = read_series(bag, [c.ESTIMATE, c.REFERENCE, c.COMMAND])
+    # SIGKILL can land between the estimator's sends to its readers, so its last estimate
+    # may reach the controller and not the recorder. The controller publishes a reference
+    # for every estimate it acts on (and none on a trip): that is its last estimate.
+    last_estimate = int(s[c.REFERENCE].stamps[-1])
+    assert last_estimate >= int(s[c.ESTIMATE].stamps[-1])
     cmd = s[c.COMMAND]
     after = cmd.stamps > last_estimate
     assert after.any(), 'no command after the estimator died'
