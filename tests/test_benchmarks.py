@@ -1,0 +1,34 @@
+"""The speed benchmarks' building blocks run and measure what they say (no timing asserted)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).parent.parent / 'benchmarks'
+sys.path.insert(0, str(BENCH))
+
+from essential_work import measure_work  # noqa: E402
+from skeleton import run_skeleton  # noqa: E402
+
+
+def test_essential_work_covers_every_role():
+    work = measure_work(steps=50)
+    assert set(work) == {'plant', 'estimator', 'controller', 'recorder'}
+    assert all(us > 0 for us in work.values())
+
+
+def test_skeleton_completes_its_steps_with_and_without_work():
+    assert run_skeleton(50) > 0
+    assert run_skeleton(50, {'plant': 10.0, 'recorder': 1.0}) > 0
+
+
+@pytest.mark.parametrize('arg', ['plant', 'pilot=5', 'plant=-1', 'plant=x'])
+def test_skeleton_refuses_bad_work_in_one_line(arg):
+    r = subprocess.run([sys.executable, str(BENCH / 'skeleton.py'), '--work-us', arg],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert '--work-us' in r.stderr and 'Traceback' not in r.stderr
