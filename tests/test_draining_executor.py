@@ -77,3 +77,26 @@ def test_timers_and_parameter_services_are_served(ctx):
     assert len(ticks) >= 3
     node.destroy_node()
     client_node.destroy_node()
+
+
+def test_flush_publishers_waits_for_acks_on_one_deadline(ctx):
+    from tsm_msgs_py.node_support import flush_publishers
+    node = rclpy.create_node('flushing', context=ctx)
+    reader = rclpy.create_node('reader', context=ctx)
+    qos = c.qos_profile()
+    pubs = [node.create_publisher(Int32, t, qos) for t in ('/a', '/b')]
+    got = []
+    for t in ('/a', '/b'):
+        reader.create_subscription(Int32, t, got.append, qos)
+    deadline = time.monotonic() + 10.0
+    while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for i in range(20):
+        for p in pubs:
+            p.publish(Int32(data=i))
+    # The reader's middleware acknowledges without the reader spinning.
+    assert flush_publishers(node, timeout=10.0)
+    # A spent deadline reports that not everything was confirmed.
+    assert not flush_publishers(node, timeout=0.0)
+    node.destroy_node()
+    reader.destroy_node()

@@ -41,7 +41,7 @@ def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
     for topic, s in stamps.items():
         # Every sample up to the stop on every topic, without a gap. Only the sample the
         # plant published as it was stopped may be unanswered (no estimate or command yet).
-        assert s.size - k <= 1, (topic, s.size, k)
+        assert s.size - k <= 1, {t: v.size for t, v in stamps.items()}
         assert np.array_equal(s, np.arange(s.size, dtype=np.int64) * 10_000_000), topic
     # No node is left behind.
     assert not children(proc.pid)

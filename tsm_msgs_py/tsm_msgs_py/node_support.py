@@ -15,6 +15,7 @@ from typing import Any, Callable, Sequence, TypeVar
 import rclpy
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -279,6 +280,28 @@ class DrainingExecutor:
             self._inner.spin_once(timeout_sec=0)
 
 
+FLUSH_TIMEOUT = 5.0   # s, for all of a node's publishers together; below tsm-launch's grace
+
+
+def flush_publishers(node: Node, *, timeout: float) -> bool:
+    """Wait until every reliable reader acknowledged every sample of ``node``'s publishers.
+
+    One deadline for all publishers, so a reader that died unseen costs ``timeout`` once.
+    Returns whether everything was acknowledged in time.
+    """
+    deadline = time.monotonic() + timeout
+    acked = True
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return False
+        try:
+            acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+        except Exception:   # a publisher already destroyed
+            acked = False
+    return acked
+
+
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
              *, drain: float = 0.0, executor: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
@@ -332,15 +355,11 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         return 0
     finally:
         if node is not None:
-            if node.done and rclpy.ok():
-                # Reliable delivery may still be repairing a sample a loaded machine dropped;
-                # leaving now would lose it for good.
-                from rclpy.duration import Duration
-                for pub in list(node.publishers):
-                    try:
-                        pub.wait_for_all_acked(Duration(seconds=5.0))
-                    except Exception:
-                        pass
+            if rclpy.ok():
+                # Finished or stopped by a signal alike: reliable delivery may still be
+                # repairing samples a starved reader (the recorder on a loaded machine) has
+                # not taken in; leaving now would lose them for good.
+                flush_publishers(node, timeout=FLUSH_TIMEOUT)
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
