@@ -88,28 +88,33 @@ def node_main(index: int, steps: int, executor_kind: str, messages: str = 'bytes
     rclpy.try_shutdown()
 
 
-def run_ring(steps: int, executor_kind: str, messages: str = 'bytes') -> float:
-    """Steps per second of one ring run on a private ROS domain."""
+def run_on_private_domain(cmds: list[list[str]], *, prefix: str) -> dict:
+    """Start ``cmds`` on a private ROS domain; the last one's final JSON line, the rest stopped."""
     from tsm_tools.launch import Domain, child_env
     domain = Domain()
-    env = child_env(domain.id, Path(tempfile.mkdtemp(prefix='ring-logs-')))
-    cmd = [sys.executable, __file__, '--node']
-    procs = [subprocess.Popen(cmd + [str(i), '--steps', str(steps), '--executor', executor_kind,
-                               '--messages', messages],
-                              env=env, stdout=subprocess.PIPE, text=True) for i in (1, 2, 0)]
+    env = child_env(domain.id, Path(tempfile.mkdtemp(prefix=prefix)))
+    procs = [subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, text=True) for cmd in cmds]
     try:
-        out, _ = procs[2].communicate(timeout=600)
+        out, _ = procs[-1].communicate(timeout=600)
     finally:
-        for p in procs[:2]:
+        for p in procs[:-1]:
             p.terminate()
-        for p in procs[:2]:
+        for p in procs[:-1]:
             try:
                 p.wait(timeout=10)
-            except subprocess.TimeoutExpired:   # a forwarder stuck in shutdown
+            except subprocess.TimeoutExpired:   # a process stuck in shutdown
                 p.kill()
                 p.wait()
         domain.release()
-    result = json.loads(out.strip().splitlines()[-1])
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def run_ring(steps: int, executor_kind: str, messages: str = 'bytes') -> float:
+    """Steps per second of one ring run on a private ROS domain."""
+    cmd = [sys.executable, __file__, '--node']
+    result = run_on_private_domain(
+        [cmd + [str(i), '--steps', str(steps), '--executor', executor_kind, '--messages', messages]
+         for i in (1, 2, 0)], prefix='ring-logs-')
     return result['steps'] / result['seconds']
 
 

@@ -22,11 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from ring import run_on_private_domain  # noqa: E402
 
 ROLES = ('recorder', 'controller', 'estimator', 'plant')   # start order: the plant last
 STATE_NAMES = ('theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'm_hat', 'D_hat', 'z_1', 'z_2', 'alpha')
@@ -140,25 +142,9 @@ def role_main(role: str, steps: int, work_us: float = 0.0) -> None:
 def run_skeleton(steps: int, work_us: dict[str, float] | None = None) -> float:
     """Steps per second of one skeleton run on a private ROS domain."""
     work_us = work_us or {}
-    from tsm_tools.launch import Domain, child_env
-    domain = Domain()
-    env = child_env(domain.id, Path(tempfile.mkdtemp(prefix='skeleton-logs-')))
-    procs = [subprocess.Popen([sys.executable, __file__, '--role', role, '--steps', str(steps),
-                               '--work-us', f'{role}={work_us.get(role, 0.0)}'],
-                              env=env, stdout=subprocess.PIPE, text=True) for role in ROLES]
-    try:
-        out, _ = procs[-1].communicate(timeout=600)
-    finally:
-        for p in procs[:-1]:
-            p.terminate()
-        for p in procs[:-1]:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-        domain.release()
-    result = json.loads(out.strip().splitlines()[-1])
+    result = run_on_private_domain(
+        [[sys.executable, __file__, '--role', role, '--steps', str(steps),
+          '--work-us', f'{role}={work_us.get(role, 0.0)}'] for role in ROLES], prefix='skeleton-logs-')
     return result['steps'] / result['seconds']
 
 

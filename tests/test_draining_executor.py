@@ -28,6 +28,16 @@ def ctx():
         domain.release()
 
 
+def publish_when_matched(pubs, count: int) -> None:
+    """Once every publisher has a reader, publish 0..count-1 on each, interleaved."""
+    deadline = time.monotonic() + 10
+    while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    for i in range(count):
+        for p in pubs:
+            p.publish(Int32(data=i))
+
+
 def test_one_wake_up_takes_every_pending_message_in_order(ctx):
     node = rclpy.create_node('drained', context=ctx)
     talker = rclpy.create_node('talker', context=ctx)
@@ -38,12 +48,7 @@ def test_one_wake_up_takes_every_pending_message_in_order(ctx):
     pubs = [talker.create_publisher(Int32, t, qos) for t in ('/raw', '/typed')]
     ex = DrainingExecutor(interval=0.0)
     ex.add_node(node)
-    deadline = time.monotonic() + 10
-    while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    for i in range(50):
-        for p in pubs:
-            p.publish(Int32(data=i))
+    publish_when_matched(pubs, 50)
     time.sleep(0.5)    # all 100 are in the QoS history now
     ex.spin_once(timeout_sec=1.0)
     assert got == list(range(50))
@@ -85,15 +90,9 @@ def test_flush_publishers_waits_for_acks_on_one_deadline(ctx):
     reader = rclpy.create_node('reader', context=ctx)
     qos = c.qos_profile()
     pubs = [node.create_publisher(Int32, t, qos) for t in ('/a', '/b')]
-    got = []
     for t in ('/a', '/b'):
-        reader.create_subscription(Int32, t, got.append, qos)
-    deadline = time.monotonic() + 10.0
-    while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
-        time.sleep(0.01)
-    for i in range(20):
-        for p in pubs:
-            p.publish(Int32(data=i))
+        reader.create_subscription(Int32, t, lambda _m: None, qos)
+    publish_when_matched(pubs, 20)
     # The reader's middleware acknowledges without the reader spinning.
     assert flush_publishers(node, timeout=10.0)
     # A spent deadline reports that not everything was confirmed.
