@@ -25,8 +25,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py
 	$(PY) benchmarks/graph_speed.py --realtime 120
 	$(PY) benchmarks/publish_cost.py
-	$(PY) benchmarks/soak.py --duration 3600
-	$(PY) benchmarks/analysis_speed.py
+	d=$$(mktemp -d) && $(PY) benchmarks/soak.py --duration 3600 --bag $$d/soak && \
+	  $(PY) benchmarks/analysis_speed.py --bag $$d/soak; s=$$?; rm -rf $$d; exit $$s
 
 # The paper's experiment table from 11 bags, and the README's figures.
 TABLE := bags/table

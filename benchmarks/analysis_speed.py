@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/analysis_speed.py [--bag DIR]
 
-Default bag: the soak's one-hour bag (/tmp/tsm-soak-bag, from benchmarks/soak.py), or a
-fresh 60 s recording if it is missing. Times (1) `analyze_bag` (every figure of
+``--bag``: e.g. the soak's one-hour bag (benchmarks/soak.py prints its path; `make bench`
+passes it); without it, a fresh 60 s recording in the temporary directory. Times (1) `analyze_bag` (every figure of
 tsm-analyze's table: both MSEs, RMSE, max error, RMS torque, saturations) and (2) the
 plain loop `AnyReader(...).messages()` + `deserialize` over every message, and prints
 messages per second of each and their ratio. Goals: >= 3x the plain loop, and a one-hour
@@ -14,10 +14,16 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from tsm_tools.bag import BagError
+from tsm_tools.cli import CliError, run
+from tsm_tools.launch import RunFailed, run_graph
+from tsm_tools.scenarios import load
 
 
 def plain_rosbags(bag: Path) -> tuple[int, float]:
@@ -53,15 +59,19 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--bag', type=Path)
     args = ap.parse_args()
-    bag = args.bag
-    if bag is None:
-        bag = Path('/tmp/tsm-soak-bag')
-        if not (bag / 'metadata.yaml').is_file():
-            from tsm_tools.launch import run_graph
-            from tsm_tools.scenarios import load
-            bag = Path('/tmp/tsm-analysis-bench-bag')
-            if not (bag / 'metadata.yaml').is_file():
-                run_graph(load('experiment'), duration=60.0, mode='lockstep', bag=bag, progress=False)
+
+    def body() -> int:
+        bag = args.bag
+        if bag is None:
+            bag = Path(tempfile.mkdtemp(prefix='tsm-analysis-bench-')) / 'bag'
+            run_graph(load('experiment'), duration=60.0, mode='lockstep', bag=bag, progress=False)
+        elif not (bag / 'metadata.yaml').is_file():
+            raise CliError(f'{bag}: not a finalized bag (no metadata.yaml)')
+        return measure(bag)
+    return run('analysis_speed', body, RunFailed, BagError)
+
+
+def measure(bag: Path) -> int:
     size = sum(p.stat().st_size for p in bag.glob('*.mcap')) / 1e6
     n, dt, value = ours(bag)
     print(f'bag {bag}: {n} messages, {size:.0f} MB')

@@ -4,14 +4,16 @@
 
 Samples every node's resident memory (RSS, from /proc) while the graph runs, then
 reads the bag: MSE per 5-minute window. Prints RSS at start (first sample after the
-run began stepping) and end per node, and the window MSEs. The bag is kept (the
-analysis benchmark reads it). A measurement, not a test.
+run began stepping) and end per node, and the window MSEs. The bag (default: a new
+folder under the temporary directory) is kept and its path printed, for
+benchmarks/analysis_speed.py --bag. A measurement, not a test.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -19,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 import tsm_tools.launch as launch
-from tsm_tools.bag import tracking
+from tsm_tools.bag import BagError, tracking
+from tsm_tools.cli import run
 from tsm_tools.scenarios import load
 
 
@@ -36,9 +39,15 @@ def rss_mb(pid: int) -> float | None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--duration', type=float, default=3600.0)
-    ap.add_argument('--bag', type=Path, default=Path('/tmp/tsm-soak-bag'))
+    ap.add_argument('--bag', type=Path, help='a new folder for the bag (default: under the temporary directory)')
     ap.add_argument('--window', type=float, default=300.0)
     args = ap.parse_args()
+    if args.bag is None:
+        args.bag = Path(tempfile.mkdtemp(prefix='tsm-soak-')) / 'bag'
+    return run('soak', lambda: soak(args), launch.RunFailed, BagError)
+
+
+def soak(args: argparse.Namespace) -> int:
     samples: dict[str, list[tuple[float, float, int]]] = {}
     orig_init = launch.Graph.__init__
 
@@ -72,6 +81,7 @@ def main() -> int:
         if m.any():
             print(f'  {a:6.0f}-{a + args.window:<6.0f} {e2[m].mean():.4e}')
     print(f'whole run: {e2.mean():.4e}')
+    print(f'bag kept: {args.bag}')
     return 0
 
 
