@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 BIN = Path(sys.executable).parent
 
@@ -73,3 +74,19 @@ def kill_node(proc: subprocess.Popen, module: str) -> None:
     pids = [pid for pid, cmd in children(proc.pid).items() if module in cmd]
     assert pids, f'no {module} under the launcher'
     os.kill(pids[0], signal.SIGKILL)
+
+
+def run_until(bag: Path, cwd: Path, *args: str, size: int,
+              then: Callable[[subprocess.Popen], None]) -> tuple[subprocess.Popen, str]:
+    """Start a long run, and once ``bag`` holds ``size`` bytes do ``then`` to the launcher.
+
+    Returns the launcher, finished and reaped, and its stderr.
+    """
+    proc = start_launch(bag, cwd, *args)
+    try:
+        wait_recording(proc, bag, size)
+        then(proc)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        reap(proc)
+    return proc, err

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from graph_helpers import BIN, kill_node, reap, start_launch, tsm, wait_recording
+from graph_helpers import BIN, kill_node, reap, run_until, tsm
 from tsm_msgs_py import contract as c
 from tsm_tools.bag import iter_raw, read_series, tracking
 from tsm_tools.launch import run_graph
@@ -131,13 +131,7 @@ def test_node_refuses_an_out_of_range_parameter():
 
 def test_killed_controller_stops_the_run_and_leaves_a_readable_bag(tmp_path):
     bag = tmp_path / 'killed'
-    proc = start_launch(bag, tmp_path)
-    try:
-        wait_recording(proc, bag, 200_000)
-        kill_node(proc, 'controller_node')
-        _, err = proc.communicate(timeout=120)
-    finally:
-        reap(proc)
+    proc, err = run_until(bag, tmp_path, size=200_000, then=lambda p: kill_node(p, 'controller_node'))
     assert proc.returncode != 0
     assert 'tsm_controller' in err.splitlines()[0] and 'signal 9' in err
     data = tracking(bag)

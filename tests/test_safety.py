@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from graph_helpers import BIN, kill_node, reap, start_launch, wait_recording
+from graph_helpers import BIN, kill_node, reap, run_until
 from tsm_msgs_py import contract as c
 from tsm_tools.bag import read_series
 from tsm_tools.launch import Domain, run_graph
@@ -38,13 +38,8 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
     params.write_text('tsm_plant:\n  ros__parameters:\n    command_timeout: 0.2\n'
                       f'tsm_controller:\n  ros__parameters:\n    watchdog:\n      periods: {n}\n')
     bag = tmp_path / 'run'
-    proc = start_launch(bag, tmp_path, '--params', str(params), '--grace', '4')
-    try:
-        wait_recording(proc, bag, 1_000_000)
-        kill_node(proc, 'estimator_node')
-        _, err = proc.communicate(timeout=120)
-    finally:
-        reap(proc)
+    proc, err = run_until(bag, tmp_path, '--params', str(params), '--grace', '4', size=1_000_000,
+                          then=lambda p: kill_node(p, 'estimator_node'))
     assert proc.returncode == 1
     assert 'tsm_estimator' in err.splitlines()[0]
     s = read_series(bag, [c.ESTIMATE, c.REFERENCE, c.COMMAND])

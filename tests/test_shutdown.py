@@ -8,7 +8,7 @@ import signal
 import numpy as np
 import pytest
 
-from graph_helpers import children, kill_node, reap, start_launch, tsm, wait_recording
+from graph_helpers import children, kill_node, run_until, tsm
 from tsm_msgs_py import contract as c
 from tsm_tools.mcap_scan import message_bytes, scan
 
@@ -22,13 +22,7 @@ def stamps_by_topic(bag):
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
     bag = tmp_path / 'run'
-    proc = start_launch(bag, tmp_path, '--seed', '4')
-    try:
-        wait_recording(proc, bag, 1_000_000)
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        reap(proc)
+    proc, err = run_until(bag, tmp_path, '--seed', '4', size=1_000_000, then=lambda p: p.send_signal(sig))
     assert proc.returncode == 128 + sig, err
     assert 'bag' in err and 'finalized' in err and len(err.strip().splitlines()) == 1
     assert (bag / 'metadata.yaml').is_file()
@@ -49,13 +43,8 @@ def test_signal_to_launch_finalizes_a_complete_bag(tmp_path, sig):
 
 def test_sigkill_of_the_recorder_then_recover(tmp_path):
     bag = tmp_path / 'killed'
-    proc = start_launch(bag, tmp_path, '--seed', '4')
-    try:
-        wait_recording(proc, bag, 3_000_000)
-        kill_node(proc, 'recorder_node')
-        _, err = proc.communicate(timeout=120)
-    finally:
-        reap(proc)
+    proc, err = run_until(bag, tmp_path, '--seed', '4', size=3_000_000,
+                          then=lambda p: kill_node(p, 'recorder_node'))
     assert proc.returncode == 1 and 'tsm_recorder' in err.splitlines()[0] and 'signal 9' in err
     held = float(re.search(r'held every sample up to t = ([0-9.]+) s', err).group(1))
     assert held > 10.0
