@@ -90,35 +90,42 @@ def test_big_endian_and_absurd_counts_are_refused():
         decode_clock(b'\x00\x01\x00\x00\x01')
 
 
-def test_input_guard_counts_undecodable_bytes_as_malformed():
+class _Logger:
+    def __init__(self):
+        self.lines = []
+
+    def warning(self, text):
+        self.lines.append(text)
+
+
+class _Node:
+    def __init__(self):
+        self.logger = _Logger()
+
+    def get_logger(self):
+        return self.logger
+
+    def get_name(self):
+        return 'tsm_plant'
+
+
+class _Pub:
+    def __init__(self):
+        self.sent = []
+
+    def publish(self, msg):
+        self.sent.append(msg)
+
+
+@pytest.fixture
+def guarded():
     from tsm_msgs_py.node_support import InputGuard
+    node, pub = _Node(), _Pub()
+    return InputGuard(node, 'command', pub), node, pub
 
-    class Logger:
-        def __init__(self):
-            self.lines = []
 
-        def warning(self, text):
-            self.lines.append(text)
-
-    class Node:
-        def __init__(self):
-            self.logger = Logger()
-
-        def get_logger(self):
-            return self.logger
-
-        def get_name(self):
-            return 'tsm_plant'
-
-    class Pub:
-        def __init__(self):
-            self.sent = []
-
-        def publish(self, msg):
-            self.sent.append(msg)
-
-    node, pub = Node(), Pub()
-    guard = InputGuard(node, 'command', pub)
+def test_input_guard_counts_undecodable_bytes_as_malformed(guarded):
+    guard, node, pub = guarded
     good = encode_joint_state(STAMP, c.COMMAND_NAMES, effort=(0.5,))
     assert guard.decode(good, 0).effort == (0.5,)
     assert guard.decode(good[:9], 7) is None and guard.decode(b'junk', 7) is None
@@ -127,3 +134,18 @@ def test_input_guard_counts_undecodable_bytes_as_malformed():
     (diag,) = pub.sent
     assert diag.status[0].message == 'command rejected: malformed'
     assert c.stamp_to_ns(diag.header.stamp) == 7
+
+
+def test_input_guard_read_returns_fields_or_counts_the_defect(guarded):
+    guard, _, _ = guarded
+    names = c.ESTIMATE_NAMES
+    good = encode_joint_state(STAMP, names, position=(1.0, 2.0), velocity=(3.0, 4.0))
+    assert guard.read(good, names, ('position', 'velocity'), report_ns=0, after_ns=None) == (
+        STAMP, [(1.0, 2.0), (3.0, 4.0)])
+    assert guard.read(good, names, ('position',), report_ns=0, after_ns=STAMP) is None
+    assert guard.read(good, ('joint', 'actuator'), ('position',), report_ns=0) is None
+    assert guard.read(good, names, ('effort',), report_ns=0) is None
+    nan = encode_joint_state(STAMP, names, position=(math.nan, 0.0))
+    assert guard.read(nan, names, ('position',), report_ns=0) is None
+    assert guard.read(b'junk', names, ('position',), report_ns=0) is None
+    assert guard.counts == {'stamp': 1, 'names': 1, 'length': 1, 'non-finite': 1, 'malformed': 1}

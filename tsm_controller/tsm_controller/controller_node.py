@@ -99,20 +99,11 @@ class ControllerNode(TsmNode):
         self.config = config
 
     def on_estimate(self, raw: bytes) -> None:
-        msg = self.guard.decode(raw, self.last_ns or 0)
-        if msg is None:
+        got = self.guard.read(raw, c.ESTIMATE_NAMES, ('position', 'velocity', 'effort'),
+                              report_ns=self.last_ns or 0, after_ns=self.last_ns)
+        if got is None:
             return
-        ns = msg.stamp_ns
-        try:
-            pos = c.fields(msg, c.ESTIMATE_NAMES, 'position')
-            vel = c.fields(msg, c.ESTIMATE_NAMES, 'velocity')
-            acc = c.fields(msg, c.ESTIMATE_NAMES, 'effort')
-        except c.ContractError as exc:
-            self.guard.reject(exc.kind, str(exc), ns)
-            return
-        if self.last_ns is not None and ns <= self.last_ns:
-            self.guard.reject('stamp', f'stamp {ns} ns is not after {self.last_ns} ns', ns)
-            return
+        ns, (pos, vel, acc) = got
         self.last_ns, self.last_wall = ns, time.monotonic()
         if self.tripped:
             self.tripped = False

@@ -40,20 +40,13 @@ class EstimatorNode(TsmNode):
         self.config = config
 
     def on_encoders(self, raw: bytes) -> None:
-        msg = self.guard.decode(raw, self.last[0] if self.last else 0)
-        if msg is None:
+        t_last = self.last[0] if self.last else None
+        got = self.guard.read(raw, c.ENCODER_NAMES, ('position',), report_ns=t_last or 0, after_ns=t_last)
+        if got is None:
             return
-        ns = msg.stamp_ns
-        try:
-            x_a, x_j = c.fields(msg, c.ENCODER_NAMES, 'position')
-        except c.ContractError as exc:
-            self.guard.reject(exc.kind, str(exc), ns)
-            return
+        ns, ((x_a, x_j),) = got
         if self.last is not None:
-            t_last, a_last, j_last = self.last
-            if ns <= t_last:
-                self.guard.reject('stamp', f'stamp {ns} ns is not after {t_last} ns', ns)
-                return
+            _, a_last, j_last = self.last
             reach = self.config.max_speed * (ns - t_last) / 1e9 + 2 * self.count_step
             if abs(x_a - a_last) > reach or abs(x_j - j_last) > reach:
                 self.guard.reject('jump', f'encoder jump larger than {reach:.4g} rad in one sample', ns)

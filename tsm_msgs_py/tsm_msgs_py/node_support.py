@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import signal
 import sys
 import time
 from typing import Any, Callable, Sequence, TypeVar
@@ -19,6 +20,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from tsm_msgs_py import contract
@@ -320,8 +322,6 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
     try:
         # Our own SIGINT/SIGTERM handling: a callback is never cut in half (a sample is
         # published whole or not at all), and the spin loop ends between callbacks.
-        import signal
-        from rclpy.signals import SignalHandlerOptions
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.append(time.monotonic()))
@@ -392,6 +392,28 @@ class InputGuard:
         except CdrError as exc:
             self.reject('malformed', str(exc), stamp_ns)
             return None
+
+    def read(self, raw: bytes, names: Sequence[str], fields: Sequence[str], *, report_ns: int,
+             after_ns: int | None = None) -> tuple[int, list[tuple[float, ...]]] | None:
+        """The stamp and ``fields`` (each in contract order) of a received JointState.
+
+        None after counting why it was refused: bytes that do not decode (reported at
+        ``report_ns``), wrong names or lengths, non-finite values, or a stamp not after
+        ``after_ns``.
+        """
+        msg = self.decode(raw, report_ns)
+        if msg is None:
+            return None
+        ns = msg.stamp_ns
+        try:
+            values = [contract.fields(msg, names, f) for f in fields]
+        except contract.ContractError as exc:
+            self.reject(exc.kind, str(exc), ns)
+            return None
+        if after_ns is not None and ns <= after_ns:
+            self.reject('stamp', f'stamp {ns} ns is not after {after_ns} ns', ns)
+            return None
+        return ns, values
 
     def reject(self, kind: str, detail: str, stamp_ns: int) -> None:
         n = self.counts.get(kind, 0) + 1

@@ -132,19 +132,12 @@ class PlantNode(TsmNode):
 
     # -- commands ---------------------------------------------------------------------
     def on_command(self, raw: bytes) -> None:
-        msg = self.guard.decode(raw, self.waiting_ns or 0)
-        if msg is None:
+        got = self.guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=self.waiting_ns or 0,
+                              after_ns=None if self.lockstep else self.command_ns)
+        if got is None:
             return
-        ns = msg.stamp_ns
-        try:
-            (u,) = c.fields(msg, c.COMMAND_NAMES, 'effort')
-        except c.ContractError as exc:
-            self.guard.reject(exc.kind, str(exc), ns)
-            return
+        ns, ((u,),) = got
         if not self.lockstep:
-            if ns <= self.command_ns:
-                self.guard.reject('stamp', f'stamp {ns} ns is not after {self.command_ns} ns', ns)
-                return
             if ns == self.waiting_ns:
                 self.latencies.append((time.monotonic() - self.sent_at) * 1e3)
             self.command, self.command_ns = u, ns
