@@ -15,9 +15,11 @@ integrator; the torque is clamped to ``u_max`` and saturations are counted.
 
 from __future__ import annotations
 
+import statistics
 import sys
 import time
 
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
@@ -73,7 +75,6 @@ class PlantNode(TsmNode):
     def start(self) -> None:
         self.t0 = time.monotonic()
         self.get_logger().info(f'peers ready, starting {self.run.mode} run')
-        from rclpy.clock import Clock, ClockType
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.publish_sample()
         if self.lockstep:
@@ -186,7 +187,6 @@ class PlantNode(TsmNode):
         self.advance(u)
 
     def report(self) -> None:
-        import statistics
         wall = time.monotonic() - self.t0
         line = (f'run finished: {self.plant.step_index} samples in {wall:.3f} s wall '
                 f'({self.plant.step_index / wall:.0f} steps/s), {self.plant.saturations} saturated')

@@ -50,9 +50,10 @@ class RecorderNode(TsmNode):
             raise ParameterError(f'parameter bag = {str(path)!r} is invalid: it exists already')
         try:
             custom = json.loads(self.params.metadata)
-            assert isinstance(custom, dict)
-        except (ValueError, AssertionError):
-            raise ParameterError('parameter metadata is invalid: must be a JSON object') from None
+        except ValueError:
+            custom = None
+        if not isinstance(custom, dict):
+            raise ParameterError('parameter metadata is invalid: must be a JSON object')
         self.writer = BagWriter(path, custom={
             str(k): v if isinstance(v, str) else json.dumps(v) for k, v in custom.items()})
         path.parent.mkdir(parents=True, exist_ok=True)
