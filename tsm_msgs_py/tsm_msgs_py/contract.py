@@ -45,6 +45,12 @@ DIAGNOSTICS = '/diagnostics'
 # so a recorder slowed down by a loaded machine never falls out of the QoS history.
 RECORDER_PROGRESS = '/tsm/recorder/progress'
 RECORDER_LEAD = 300
+# Seconds a node waits at exit for its readers' acknowledgements, all its topics together
+# (a sample not yet acknowledged is lost with its publisher). Stopped by a signal or
+# failed: below tsm-launch's 10 s grace, as a peer may be dead. Finished cleanly: the
+# recorder may still be taking the last samples in; tsm-launch waits longer than this.
+ACK_TIMEOUT_STOPPED = 5.0
+ACK_TIMEOUT_FINISHED = 20.0
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'

@@ -282,13 +282,6 @@ class DrainingExecutor:
             self._inner.spin_once(timeout_sec=0)
 
 
-# Seconds a node waits at exit for its readers' acknowledgements, all its topics together.
-# Stopped by a signal or failed: below tsm-launch's 10 s grace (a peer may be dead).
-# Finished cleanly: the recorder is still taking the last samples in, and nothing presses.
-FLUSH_TIMEOUT_STOPPED = 5.0
-FLUSH_TIMEOUT_FINISHED = 20.0
-
-
 def flush_publishers(node: Node, *, timeout: float) -> bool:
     """Wait until every reliable reader acknowledged every sample of ``node``'s publishers.
 
@@ -364,7 +357,8 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
                 # repairing samples a starved reader (the recorder on a loaded machine) has
                 # not taken in; leaving now would lose them for good.
                 clean = node.done and node.exit_code == 0 and not stop
-                flush_publishers(node, timeout=FLUSH_TIMEOUT_FINISHED if clean else FLUSH_TIMEOUT_STOPPED)
+                flush_publishers(node, timeout=contract.ACK_TIMEOUT_FINISHED if clean
+                                 else contract.ACK_TIMEOUT_STOPPED)
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()

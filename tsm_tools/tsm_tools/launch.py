@@ -273,11 +273,12 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                                     f'after the end); the bag was finalized with what arrived\n{recorder.tail()}')
                 continue
             if recorder.proc.poll() == 0 and plant.proc.poll() is None:
-                # The recorder holds the final sample of every topic: the plant is closing.
+                # The recorder holds the final sample of every topic: the plant is closing,
+                # waiting at most ACK_TIMEOUT_FINISHED for its last acknowledgements.
                 try:
-                    plant.proc.wait(timeout=10.0)
+                    plant.proc.wait(timeout=c.ACK_TIMEOUT_FINISHED + 5.0)
                 except subprocess.TimeoutExpired:
-                    failed, died_at = recorder, time.monotonic()
+                    failed, died_at = plant, time.monotonic()
                 continue
             quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER)
                           if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None]
