@@ -11,6 +11,7 @@ import argparse
 import fcntl
 import hashlib
 import json
+import math
 import os
 import random
 import shutil
@@ -41,6 +42,11 @@ START_ORDER = (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT)
 # a 10 s QoS history in realtime).
 NICE = {c.RECORDER: 10}
 DOMAIN_RANGE = range(1, 200)
+# Fast DDS maps a domain to UDP ports 7400 + 250·id + ...: 232 is the last that fits.
+DOMAIN_ID_MAX = 232
+# Longest run tsm-launch accepts [s sim]: 10 days, 8.64e7 samples at 100 Hz.
+MAX_DURATION = 864000.0
+SEED_MAX = 2**31 - 1
 LOCK_DIR = Path(tempfile.gettempdir()) / 'tsm-launch-domains'
 
 
@@ -365,6 +371,56 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Path]]:
+    """Every argument checked before a process starts: the scenario, duration and each bag."""
+    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION):
+        raise CliError(f'--duration must be a finite number of seconds > 0 and <= {MAX_DURATION:g} '
+                       f'(got {args.duration})')
+    if args.trials < 1:
+        raise CliError(f'--trials must be >= 1 (got {args.trials})')
+    if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
+        raise CliError(f'--seed must be between 0 and {SEED_MAX} (got {args.seed})')
+    if args.domain_id is not None and not 0 <= args.domain_id <= DOMAIN_ID_MAX:
+        raise CliError(f'--domain-id must be between 0 and {DOMAIN_ID_MAX} (got {args.domain_id})')
+    if not math.isfinite(args.grace) or args.grace < 0:
+        raise CliError(f'--grace must be a finite number of seconds >= 0 (got {args.grace})')
+    base = load(args.scenario, overrides=args.params)
+    first = base.plant.seed if args.seed is None else args.seed
+    if first + args.trials - 1 > SEED_MAX:
+        raise CliError(f'--seed {first} with --trials {args.trials} runs past the largest seed {SEED_MAX}')
+    duration = base.sim.duration if args.duration is None else args.duration
+    period = base.plant.period
+    if duration < period * (1 - 1e-9):
+        raise CliError(f'--duration {duration:g} s is shorter than one control period ({period:g} s)')
+    bags = []
+    for trial in range(args.trials):
+        seed, name = first + trial, base.name
+        if args.bag is None:
+            bag = default_bag(name, seed)
+        else:
+            bag = args.bag if args.trials == 1 else args.bag / f'{name}-s{seed}'
+        check_bag_path(bag)
+        bags.append(bag)
+    return base, duration, bags
+
+
+def check_bag_path(bag: Path) -> None:
+    """Refuse, in one line, a bag directory that exists or could not be created."""
+    bag = Path(bag)
+    if bag.exists() or bag.is_symlink():
+        raise CliError(f'bag {bag} exists already; choose another --bag')
+    parent = bag.resolve().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise CliError(f'bag {bag} cannot be created: {parent} is not a directory')
+    try:   # the only sure test of a place (read-only mounts, /proc, permissions)
+        probe = Path(tempfile.mkdtemp(prefix='.tsm-probe-', dir=parent))
+        probe.rmdir()
+    except OSError as exc:
+        raise CliError(f'bag {bag} cannot be created in {parent}: {exc.strerror}') from None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     received: list[int] = []
@@ -376,21 +432,10 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     try:
-        if args.duration is not None and not args.duration > 0:
-            raise CliError(f'--duration must be > 0 (got {args.duration})')
-        if args.trials < 1:
-            raise CliError(f'--trials must be >= 1 (got {args.trials})')
-        if args.seed is not None and args.seed < 0:
-            raise CliError(f'--seed must be >= 0 (got {args.seed})')
-        base = load(args.scenario, overrides=args.params)
+        base, duration, bags = check_arguments(args)
         first = base.plant.seed if args.seed is None else args.seed
-        duration = base.sim.duration if args.duration is None else args.duration
-        for trial in range(args.trials):
+        for trial, bag in enumerate(bags):
             scenario = base.with_seed(first + trial)
-            if args.bag is None:
-                bag = default_bag(scenario.name, scenario.plant.seed)
-            else:
-                bag = args.bag if args.trials == 1 else args.bag / f'{scenario.name}-s{scenario.plant.seed}'
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
                                grace=args.grace)

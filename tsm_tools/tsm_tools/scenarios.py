@@ -10,6 +10,7 @@ reads the true states, as in the paper's simulations), ``duration`` and the pape
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -66,9 +67,24 @@ def available() -> list[str]:
     return sorted(p.stem for p in scenario_dir().glob('*.yaml'))
 
 
+class ParamLoader(yaml.SafeLoader):
+    """YAML as rcl reads parameter files: ``1e308`` and ``-2E-3`` are numbers, not strings.
+
+    PyYAML follows YAML 1.1, where a float needs a dot; rcl (and YAML 1.2) do not.
+    """
+
+
+ParamLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$'),
+    list('-+0123456789'))
+
+SECTION_KEY = 'ros__parameters'
+
+
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=ParamLoader)
     except OSError as exc:
         raise ScenarioError(f'cannot read {path}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
@@ -79,9 +95,15 @@ def _read_yaml(path: Path) -> dict[str, Any]:
         raise ScenarioError(f'{path} is not a ROS 2 parameter file (top level must be a mapping)')
     out: dict[str, Any] = {}
     for node, section in data.items():
-        if not isinstance(section, dict) or not isinstance(section.get('ros__parameters', {}), dict):
-            raise ScenarioError(f'{path}: section {node!r} must hold a ros__parameters mapping')
-        out[str(node).lstrip('/')] = section.get('ros__parameters') or {}
+        # A misspelt key here would make rcl (and us) ignore the whole section silently.
+        extra = sorted(str(k) for k in section) if isinstance(section, dict) else []
+        extra = [k for k in extra if k != SECTION_KEY]
+        if extra:
+            raise ScenarioError(f'{path}: section {node!r}: unknown key {extra[0]!r} '
+                                f'(a node section holds only {SECTION_KEY})')
+        if not isinstance(section, dict) or not isinstance(section.get(SECTION_KEY), (dict, type(None))):
+            raise ScenarioError(f'{path}: section {node!r} must hold a {SECTION_KEY} mapping')
+        out[str(node).lstrip('/')] = section.get(SECTION_KEY) or {}
     return out
 
 

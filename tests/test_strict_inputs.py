@@ -1,0 +1,71 @@
+"""Parameter files and tsm-launch arguments: anything unknown or out of range is refused
+in one line, with a non-zero exit, before any process starts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from graph_helpers import tsm
+from tsm_tools.scenarios import ScenarioError, load
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize('text,match', [
+    ('tsm_plant:\n  ros__parameter:\n    u_max: 0.01\n', "unknown key 'ros__parameter'"),
+    ('tsm_plant:\n  ros__parameters:\n    u_max: 0.01\n  extra: 1\n', "unknown key 'extra'"),
+    ('tsm_plant:\n  ros__parameters:\n    u_maxx: 0.01\n', 'unknown parameter tsm_plant.u_maxx'),
+    ('tsm_controller:\n  ros__parameters:\n    adaptive_backstepping:\n      m_maxx: 1.0\n',
+     'unknown parameter tsm_controller.adaptive_backstepping.m_maxx'),
+    ('tsm_plantt:\n  ros__parameters:\n    u_max: 0.01\n', "unknown node section 'tsm_plantt'"),
+    ('tsm_sim:\n  ros__parameter:\n    duration: 3.0\n', "unknown key 'ros__parameter'"),
+    ('tsm_plant:\n  ros__parameters: 3\n', 'must hold a ros__parameters mapping'),
+])
+def test_a_misspelt_key_anywhere_in_a_params_file_is_refused(tmp_path, text, match):
+    with pytest.raises(ScenarioError, match=match):
+        load('experiment', overrides=write(tmp_path / 'p.yaml', text))
+
+
+def test_yaml_exponent_floats_are_numbers_as_rcl_reads_them(tmp_path):
+    # PyYAML (YAML 1.1) would read 1e-3 as the string '1e-3'.
+    s = load('experiment', overrides=write(tmp_path / 'p.yaml',
+                                           'tsm_plant:\n  ros__parameters:\n    u_max: 5e-1\n'))
+    assert s.plant.u_max == 0.5
+    with pytest.raises(ScenarioError, match=r'u_max = -1e-05 is invalid'):
+        load('experiment', overrides=write(tmp_path / 'q.yaml',
+                                           'tsm_plant:\n  ros__parameters:\n    u_max: -1E-5\n'))
+
+
+@pytest.mark.parametrize('args,match', [
+    (['--duration', 'inf'], 'finite number of seconds'),
+    (['--duration', 'nan'], 'finite number of seconds'),
+    (['--duration', '1e300'], '<= 864000'),
+    (['--duration', '0.004'], 'shorter than one control period'),
+    (['--duration', '0'], 'finite number of seconds > 0'),
+    (['--domain-id', '-1'], '--domain-id must be between 0 and 232'),
+    (['--domain-id', '300'], '--domain-id must be between 0 and 232'),
+    (['--seed', '2147483647', '--trials', '2'], 'runs past the largest seed'),
+    (['--seed', '-1'], '--seed must be between'),
+    (['--trials', '0'], '--trials must be >= 1'),
+    (['--grace', 'inf'], '--grace must be'),
+    (['--bag', '/proc/tsm-bag'], 'cannot be created in /proc'),
+    (['--bag', '{file}/bag'], 'is not a directory'),
+    (['--bag', '{file}'], 'exists already'),
+    (['--params', '{typo}'], "unknown key 'ros__parameter'"),
+])
+def test_launch_refuses_bad_arguments_before_starting_anything(tmp_path, args, match):
+    plain = write(tmp_path / 'plain-file', 'x')
+    typo = write(tmp_path / 'typo.yaml', 'tsm_plant:\n  ros__parameter:\n    u_max: 0.01\n')
+    args = [a.format(file=plain, typo=typo) for a in args]
+    r = tsm('tsm-launch', '--scenario', 'experiment', '--no-progress', *args, cwd=tmp_path, timeout=60)
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('tsm-launch: error: '), r.stderr
+    assert match in lines[0]
+    assert r.stdout == ''                       # nothing ran
+    assert not (tmp_path / 'bags').exists()     # and nothing was recorded
