@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import re
 import signal
+import time
 
 import numpy as np
 import pytest
 
-from graph_helpers import children, kill_node, run_until, tsm
+from graph_helpers import children, kill_node, run_until, start_launch, tsm, wait_for, wait_recording
 from tsm_msgs_py import contract as c
 from tsm_tools.mcap_scan import message_bytes, scan
 
@@ -46,6 +48,8 @@ def test_sigkill_of_the_recorder_then_recover(tmp_path):
     proc, err = run_until(bag, tmp_path, '--seed', '4', size=3_000_000,
                           then=lambda p: kill_node(p, 'recorder_node'))
     assert proc.returncode == 1 and 'tsm_recorder' in err.splitlines()[0] and 'signal 9' in err
+    # The launcher says what it found, not what it hoped for.
+    assert 'finalized' not in err and 'left without metadata.yaml' in err and 'tsm-bag-recover' in err
     held = float(re.search(r'held every sample up to t = ([0-9.]+) s', err).group(1))
     assert held > 10.0
     assert not (bag / 'metadata.yaml').exists()
@@ -84,3 +88,76 @@ def test_sigkill_of_the_recorder_then_recover(tmp_path):
                 recovered[(ch.topic, int(part.log_time[i]))] = message_bytes(part, i)
     assert recovered and set(recovered) <= set(originals)
     assert all(recovered[key] == originals[key] for key in recovered)
+
+
+def _alive(pids) -> list[int]:
+    out = []
+    for pid in pids:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            continue
+        try:   # a zombie not yet reaped by init counts as gone
+            if open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()[0] == 'Z':
+                continue
+        except OSError:
+            continue
+        out.append(pid)
+    return out
+
+
+def _free(domain: int) -> bool:
+    import fcntl
+    from tsm_tools.launch import LOCK_DIR
+    with open(LOCK_DIR / f'{domain}.lock', 'w') as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return False
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        return True
+
+
+def _run_then(tmp_path, act, domain: int):
+    bag = tmp_path / 'run'
+    proc = start_launch(bag, tmp_path, '--domain-id', str(domain))
+    nodes = []
+    try:
+        wait_recording(proc, bag, 300_000)
+        nodes = list(children(proc.pid))
+        assert len(nodes) == 4
+        assert not _free(domain)
+        act(proc)
+        proc.wait(timeout=120)
+        # Every node of the run exits, and the domain stays held until the last one has.
+        wait_for(lambda: not _alive(nodes), 60, 'the nodes to exit')
+        wait_for(lambda: _free(domain), 10, 'the domain lock to be released')
+    finally:
+        for pid in _alive(nodes):
+            os.kill(pid, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait(timeout=30)
+    return proc, bag
+
+
+def test_two_sigints_in_a_row_leave_no_process_and_a_finalized_bag(tmp_path):
+    def twice(p):
+        p.send_signal(signal.SIGINT)
+        time.sleep(0.1)
+        p.send_signal(signal.SIGINT)
+    proc, bag = _run_then(tmp_path, twice, domain=211)
+    err = proc.stderr.read()
+    assert proc.returncode == 130, err
+    assert 'still stopping' in err and 'finalized' in err
+    assert (bag / 'metadata.yaml').is_file()
+    assert tsm('tsm-analyze', str(bag)).returncode == 0
+
+
+def test_nodes_die_with_a_killed_launcher(tmp_path):
+    # SIGKILL gives the launcher no chance to clean up: the nodes stop by themselves
+    # (SIGTERM on their parent's death), and the recorder still closes the bag.
+    proc, bag = _run_then(tmp_path, lambda p: p.kill(), domain=212)
+    assert proc.returncode == -signal.SIGKILL
+    wait_for(lambda: (bag / 'metadata.yaml').is_file(), 10, 'metadata.yaml')
+    assert tsm('tsm-analyze', str(bag)).returncode == 0

@@ -49,6 +49,9 @@ RECORDER_LEAD = 300
 # (a sample not yet acknowledged is lost with its publisher). Stopped by a signal or
 # failed: below tsm-launch's 10 s grace, as a peer may be dead. Finished cleanly: the
 # recorder may still be taking the last samples in; tsm-launch waits longer than this.
+# Environment variable naming the pid of the process that started a node (tsm-launch):
+# the node takes SIGTERM when that process dies, so no node outlives its run.
+PARENT_ENV = 'TSM_PARENT_PID'
 ACK_TIMEOUT_STOPPED = 5.0
 ACK_TIMEOUT_FINISHED = 20.0
 

@@ -301,6 +301,24 @@ def flush_publishers(node: Node, *, timeout: float) -> bool:
     return acked
 
 
+def die_with_parent() -> bool:
+    """SIGTERM this process when its launcher dies (Linux); False if it has died already.
+
+    Only for processes started with contract.PARENT_ENV set (tsm-launch does); a node
+    started by hand is left alone.
+    """
+    parent = os.environ.get(contract.PARENT_ENV)
+    if not parent or not sys.platform.startswith('linux'):
+        return True
+    import ctypes
+    PR_SET_PDEATHSIG = 1
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass
+    return os.getppid() == int(parent)   # the launcher may have died before prctl
+
+
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
              *, drain: float = 0.0, executor: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
@@ -318,6 +336,8 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.append(time.monotonic()))
+        if not die_with_parent():
+            stop.append(time.monotonic())
     except Exception as exc:  # rcl refuses the command line or the parameter file
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f'{prog}: error: {first}', file=sys.stderr)

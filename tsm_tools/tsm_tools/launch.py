@@ -28,6 +28,7 @@ from typing import IO
 import yaml
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.contract import PARENT_ENV
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.analysis import mse
 from tsm_tools.bag import BagError, tracking
@@ -72,7 +73,15 @@ class Domain:
                 continue
             self.id, self._fh = i, fh
             return
+        if requested is not None:
+            raise CliError(f'ROS domain {requested} is held by another tsm-launch run (or by nodes '
+                           'of one that are still exiting); choose another --domain-id')
         raise CliError('no free ROS domain id (every one is held by another tsm-launch run)')
+
+    @property
+    def fd(self) -> int:
+        """The locked file: each node inherits it, so the lock lasts until the last node exits."""
+        return self._fh.fileno()
 
     def release(self) -> None:
         self._fh.close()
@@ -166,8 +175,11 @@ def _pump(stream: IO[str], sink: IO[str], on_line) -> None:
 class Graph:
     """The node processes of one run."""
 
-    def __init__(self, params_file: Path, work: Path, env: dict[str, str]) -> None:
+    def __init__(self, params_file: Path, work: Path, env: dict[str, str],
+                 keep_fds: tuple[int, ...] = ()) -> None:
         self.nodes: dict[str, NodeProcess] = {}
+        # Each node dies with this process (node_support.die_with_parent reads this).
+        env = {**env, PARENT_ENV: str(os.getpid())}
         self.progress = (0, 0, 0.0)
         self.recorded_ns = -1
         self.report = ''
@@ -176,7 +188,7 @@ class Graph:
             proc = subprocess.Popen(
                 [sys.executable, '-m', MODULES[role], '--ros-args', '--params-file', str(params_file)],
                 cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                start_new_session=True)
+                start_new_session=True, pass_fds=keep_fds)
             if role in NICE:
                 try:   # set before rclpy starts its threads, which inherit it
                     os.setpriority(os.PRIO_PROCESS, proc.pid, NICE[role])
@@ -225,6 +237,35 @@ class Graph:
         return None
 
 
+def bag_state(bag: Path) -> str:
+    """What the bag is after the run, as found on disk (never assumed)."""
+    if (bag / 'metadata.yaml').is_file():
+        return f'bag {bag} finalized'
+    if not any(bag.glob('*.mcap')):
+        return f'no bag was written at {bag}'
+    return (f'bag {bag} was left without metadata.yaml (the recorder did not close it); '
+            f'tsm-bag-recover {bag} rebuilds a readable bag')
+
+
+class _Stop:
+    """SIGINT/SIGTERM: the first one interrupts the run; later ones are noted while it stops."""
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self.stopping = False
+
+    def __call__(self, signum, _frame) -> None:
+        self.received.append(signum)
+        if self.stopping or len(self.received) > 1:
+            print(f'{PROG}: still stopping the nodes and closing the bag; they are stopped with '
+                  'SIGTERM, then SIGKILL, if they do not exit in time', file=sys.stderr, flush=True)
+            return
+        raise KeyboardInterrupt
+
+
+STOP = _Stop()
+
+
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
               grace: float = 3.0) -> RunResult:
@@ -243,12 +284,16 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     params_file.write_text(yaml.dump(node_parameters(
         scenario, mode=mode, duration=duration, bag=bag, extra=extra), Dumper=_NoAliases,
         sort_keys=False))
-    graph = Graph(params_file, work, child_env(domain.id, work / 'ros-logs'))
+    STOP.stopping = True      # a signal while the processes start is acted on once they have
+    graph = Graph(params_file, work, child_env(domain.id, work / 'ros-logs'), keep_fds=(domain.fd,))
+    STOP.stopping = False
     bar = _Progress(enabled=progress, duration=duration)
     t_start = time.monotonic()
     failed: NodeProcess | None = None
     interrupted = None
     try:
+        if STOP.received:
+            raise KeyboardInterrupt
         plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
         died_at = None
         while True:
@@ -276,7 +321,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                 if recorder.proc.poll() is None:
                     graph.stop([c.RECORDER])
                     raise RunFailed('tsm_recorder did not receive every sample (nothing new for 10 s '
-                                    f'after the end); the bag was finalized with what arrived\n{recorder.tail()}')
+                                    f'after the end); {bag_state(bag)}\n{recorder.tail()}')
                 continue
             if recorder.proc.poll() == 0 and plant.proc.poll() is None:
                 # The recorder holds the final sample of every topic: the plant is closing,
@@ -300,6 +345,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     except KeyboardInterrupt:
         interrupted = True
     finally:
+        STOP.stopping = True     # from here on a signal is noted, never raised
         bar.close()
         # The plant first (no new sample), then estimator and controller once they have
         # answered the last sample, then the recorder, which finalizes the bag last.
@@ -317,11 +363,11 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         held = max(graph.recorded_ns, -1) / 1e9
         raise RunFailed(f'node {failed.name} {how} (the plant had reached t = {reached:.2f} s, '
                         f'the recorder held every sample up to t = {held:.2f} s); '
-                        f'the other nodes were stopped and the bag {bag} finalized'
+                        f'the other nodes were stopped; {bag_state(bag)}'
                         f'\n  node logs: {work}\n  last lines of {failed.name}:\n{failed.tail()}')
     shutil.rmtree(work, ignore_errors=True)
     if interrupted:
-        raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, bag {bag} finalized')
+        raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, {bag_state(bag)}')
     data = tracking(bag)
     return RunResult(bag=bag, scenario=scenario.name, seed=scenario.plant.seed, mode=mode,
                      duration_s=duration, wall_s=wall, mse_encoder=mse(data['y_enc'], data['y_r']),
@@ -423,14 +469,9 @@ def check_bag_path(bag: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    received: list[int] = []
-
-    def on_signal(signum, _frame):
-        received.append(signum)
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    received = STOP.received
+    signal.signal(signal.SIGTERM, STOP)
+    signal.signal(signal.SIGINT, STOP)
     try:
         base, duration, bags = check_arguments(args)
         first = base.plant.seed if args.seed is None else args.seed
