@@ -160,3 +160,42 @@ def test_accepted_change_reaches_the_plant(ros):
         assert not node.set_parameters([Parameter('period', value=0.02)])[0].successful
     finally:
         node.destroy_node()
+
+
+def test_read_only_parameters_are_refused_at_run_time(ros, case):
+    """Read-only exactly where the spec (or a node without run-time changes) says so."""
+    from test_reconfigure import other_value
+    kind, name, f = case
+    node = make(ros, kind)
+    try:
+        value = other_value(f)
+        if value is None:
+            pytest.skip('no other valid value')
+        before = node.get_parameter(name).value
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        if node.describe_parameter(name).read_only:
+            assert not result.successful and 'read-only' in result.reason, (name, value)
+            assert node.get_parameter(name).value == before
+        else:
+            assert not f.metadata['read_only'], name
+            # Accepted, or refused by a cross-field check that names the conflict.
+            assert result.successful or 'must' in result.reason, result.reason
+    finally:
+        if hasattr(node, 'close'):
+            node.close()
+        node.destroy_node()
+
+
+def test_estimator_kind_change_mid_run_is_refused_and_the_node_keeps_estimating(ros):
+    node = make(ros, 'estimator')
+    try:
+        result = node.set_parameters([Parameter('kind', value='euler')])[0]
+        assert not result.successful and 'read-only' in result.reason
+        assert node.config.kind == 'tilli'
+        assert node.set_parameters([Parameter('tilli.K', value=40.0)])[0].successful
+        assert node.actuator.params.K == 40.0 and node.joint.params.K == 40.0
+        from tsm_estimator.velocity_estimator import TilliMontanariEstimator, TilliParams
+        fresh = TilliMontanariEstimator(TilliParams(K=40.0))
+        assert (node.actuator._h, node.actuator._b) == (fresh._h, fresh._b)
+    finally:
+        node.destroy_node()

@@ -44,7 +44,7 @@ _NONNEG = {'low': 0.0}
 class AdaptiveBacksteppingParams(ParamGroup):
     """Defaults: the paper's §IV gains, no projection, no saturation awareness."""
 
-    period: float = spec(0.01, high=1.0, doc='control period T [s]', **_POS)
+    period: float = spec(0.01, high=1.0, doc='control period T [s]', **_POS, read_only=True)
     alpha_1: float = spec(10.0, doc='backstepping gain alpha_v1 [1/s]', **_POS)
     alpha_2: float = spec(15.0, doc='backstepping gain alpha_v2 [1/s]', **_POS)
     k_theta: float = spec(0.5, doc='adaptation gain k_Theta', **_NONNEG)
@@ -78,6 +78,11 @@ class AdaptiveBackstepping:
     def __init__(self, params: AdaptiveBacksteppingParams | None = None) -> None:
         self.params = params or AdaptiveBacksteppingParams()
         self.reset()
+
+    def reconfigure(self, params: AdaptiveBacksteppingParams) -> None:
+        self.params = params
+        # New bounds hold at once: the estimates are projected onto them.
+        self.m_hat, self.D_hat = self._project(self.m_hat), self._project_d(self.D_hat)
 
     def reset(self) -> None:
         p = self.params

@@ -20,6 +20,10 @@ class Feedback:
 class Controller(Protocol):
     def reset(self) -> None: ...
 
+    def reconfigure(self, params) -> None:
+        """New gains from the next sample on; adaptive and integrator states kept."""
+        ...
+
     def update(self, reference: ReferenceSample, feedback: Feedback) -> float:
         """Torque command u_k [N·m] for the sample t_k."""
         ...

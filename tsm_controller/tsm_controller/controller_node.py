@@ -94,7 +94,7 @@ class ControllerNode(TsmNode):
         if config.kind != self.config.kind:
             self.controller = make_controller(config)
         else:
-            self.controller.params = getattr(config, config.kind)
+            self.controller.reconfigure(getattr(config, config.kind))
         self.reference = Reference(config.reference)
         self.config = config
 

@@ -17,7 +17,7 @@ from tsm_msgs_py.params import ParamGroup, spec
 
 @dataclass(frozen=True)
 class PidParams(ParamGroup):
-    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='control period T [s]')
+    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='control period T [s]', read_only=True)
     kp: float = spec(1.0, low=0.0, doc='proportional gain [N·m/rad]')
     ki: float = spec(1.0, low=0.0, doc='integral gain [N·m/(rad·s)]')
     kd: float = spec(0.02, low=0.0, doc='derivative gain [N·m·s/rad]')
@@ -28,6 +28,9 @@ class Pid:
     def __init__(self, params: PidParams | None = None) -> None:
         self.params = params or PidParams()
         self.reset()
+
+    def reconfigure(self, params: PidParams) -> None:
+        self.params = params
 
     def reset(self) -> None:
         self.integral = 0.0

@@ -12,7 +12,7 @@ from tsm_msgs_py.params import ParamGroup, spec
 
 @dataclass(frozen=True)
 class EstimatorConfig(ParamGroup):
-    kind: str = spec('tilli', choices=('tilli', 'euler', 'lowpass'), doc='velocity estimator')
+    kind: str = spec('tilli', choices=('tilli', 'euler', 'lowpass'), doc='velocity estimator', read_only=True)
     tilli: TilliParams = field(default_factory=TilliParams)
     euler: EulerParams = field(default_factory=EulerParams)
     lowpass: LowPassParams = field(default_factory=LowPassParams)

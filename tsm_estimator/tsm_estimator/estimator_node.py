@@ -35,8 +35,8 @@ class EstimatorNode(TsmNode):
 
     def reconfigure(self, config: EstimatorConfig) -> None:
         """New estimator parameters take effect on the next sample, state kept."""
-        for est in (self.actuator, self.joint):
-            est.params = getattr(config, config.kind)
+        for est in (self.actuator, self.joint):   # kind is read-only: the same estimator class
+            est.reconfigure(getattr(config, config.kind))
         self.config = config
 
     def on_encoders(self, raw: bytes) -> None:

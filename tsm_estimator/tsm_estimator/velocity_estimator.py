@@ -29,6 +29,10 @@ class Estimate:
 class VelocityEstimator(Protocol):
     def reset(self, position: float = 0.0) -> None: ...
 
+    def reconfigure(self, params) -> None:
+        """New parameters from the next sample on; state kept, derived constants rebuilt."""
+        ...
+
     def update(self, position: float) -> Estimate: ...
 
 
@@ -45,10 +49,10 @@ def dead_zone(e: float, width: float) -> float:
 class TilliParams(ParamGroup):
     """Paper §V-B values: T = 0.01, τ = 0.2, K = 20, n = 3600."""
 
-    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='sample time T [s]')
+    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='sample time T [s]', read_only=True)
     tau: float = spec(0.2, low=0.0, low_open=True, doc='filter time constant tau of G(s) = s/(tau·s + 1) [s]')
     K: float = spec(20.0, low=0.0, low_open=True, doc='gain K of the fast part [1/s]')
-    cpr: int = spec(3600, low=1, doc='encoder cycles per revolution n (dead-zone = pi/(2n))')
+    cpr: int = spec(3600, low=1, doc='encoder cycles per revolution n (dead-zone = pi/(2n))', read_only=True)
 
 
 class TilliMontanariEstimator:
@@ -67,12 +71,14 @@ class TilliMontanariEstimator:
     """
 
     def __init__(self, params: TilliParams | None = None) -> None:
-        self.params = params or TilliParams()
-        p = self.params
+        self.reconfigure(params or TilliParams())
+        self.reset()
+
+    def reconfigure(self, params: TilliParams) -> None:
+        self.params = p = params
         self.dead_band = math.pi / (2 * p.cpr)
         self._h = p.period * p.K / (2 * p.tau)
         self._b = 0.5 * p.period * (p.K + self._h)
-        self.reset()
 
     @property
     def position_estimate(self) -> float:
@@ -100,15 +106,18 @@ class TilliMontanariEstimator:
 
 @dataclass(frozen=True)
 class EulerParams(ParamGroup):
-    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='sample time T [s]')
+    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='sample time T [s]', read_only=True)
 
 
 class EulerDifferentiator:
     """v_k = (x_k − x_{k−1})/T, a_k = (v_k − v_{k−1})/T."""
 
     def __init__(self, params: EulerParams | None = None) -> None:
-        self.params = params or EulerParams()
+        self.reconfigure(params or EulerParams())
         self.reset()
+
+    def reconfigure(self, params: EulerParams) -> None:
+        self.params = params
 
     def reset(self, position: float = 0.0) -> None:
         self._x = position
@@ -123,7 +132,7 @@ class EulerDifferentiator:
 
 @dataclass(frozen=True)
 class LowPassParams(ParamGroup):
-    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='sample time T [s]')
+    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='sample time T [s]', read_only=True)
     cutoff: float = spec(5.0, low=0.0, low_open=True, doc='low-pass cut-off frequency [Hz]')
 
 
@@ -131,9 +140,12 @@ class LowPassDifferentiator:
     """Backward difference through a first-order low-pass (exact discretization)."""
 
     def __init__(self, params: LowPassParams | None = None) -> None:
-        self.params = params or LowPassParams()
-        self._alpha = 1.0 - math.exp(-2 * math.pi * self.params.cutoff * self.params.period)
+        self.reconfigure(params or LowPassParams())
         self.reset()
+
+    def reconfigure(self, params: LowPassParams) -> None:
+        self.params = params
+        self._alpha = 1.0 - math.exp(-2 * math.pi * params.cutoff * params.period)
 
     def reset(self, position: float = 0.0) -> None:
         self._x = position

@@ -32,7 +32,8 @@ G = TypeVar('G')
 
 
 def _descriptor(name: str, f: dataclasses.Field, read_only: bool = False) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=name, description=f"{f.metadata['doc']} (valid: {describe_field(f)})",
+    fixed = '; read-only once the node runs' if read_only else ''
+    d = ParameterDescriptor(name=name, description=f"{f.metadata['doc']} (valid: {describe_field(f)}{fixed})",
                             dynamic_typing=True, read_only=read_only)
     rng = f.metadata['range']
     if isinstance(f.default, bool) or isinstance(f.default, str):
@@ -52,13 +53,12 @@ class ParameterGroup:
 
     A change through ``set_parameters`` is checked by the same ranges as start-up; a
     rejected change leaves the node on its old values. Accepted changes are handed to
-    ``on_change`` as the rebuilt group. Without ``on_change``, or for names in
-    ``read_only`` (and below them), parameters are read-only once the node runs.
+    ``on_change`` as the rebuilt group. Without ``on_change``, or where the spec says
+    ``read_only``, parameters are read-only once the node runs.
     """
 
     def __init__(self, node: Node, cls: type[G], *, prefix: str = '',
-                 on_change: Callable[[G], None] | None = None,
-                 read_only: Sequence[str] = ()) -> None:
+                 on_change: Callable[[G], None] | None = None) -> None:
         self.node, self.cls, self.prefix = node, cls, prefix
         self.specs = {prefix + name: (name, f) for name, f in iter_specs(cls)}
         defaults = to_flat(cls())
@@ -66,7 +66,7 @@ class ParameterGroup:
         overrides = getattr(node, '_parameter_overrides', {})
         for full, (name, f) in self.specs.items():
             try:
-                ro = on_change is None or any(full == r or full.startswith(r + '.') for r in read_only)
+                ro = on_change is None or f.metadata['read_only']
                 param = node.declare_parameter(full, defaults[name], _descriptor(full, f, ro))
                 values[name] = param.value
             except Exception:  # rclpy refuses an override outside the descriptor's range
@@ -87,6 +87,8 @@ class ParameterGroup:
         values = to_flat(self.value)
         for p in mine:
             name, f = self.specs[p.name]
+            if self._on_change is None or f.metadata['read_only']:
+                raise ParameterError(f'parameter {p.name} is read-only once the node runs')
             values[name] = check_value(p.name, f, p.value)
         return build(self.cls, values, prefix=self.prefix)
 

@@ -47,9 +47,14 @@ class Range:
 
 def spec(default: Any, *, doc: str, low: float | None = None, high: float | None = None,
          low_open: bool = False, high_open: bool = False,
-         choices: tuple[str, ...] | None = None) -> Any:
-    """Declare a dataclass field with its valid range (numbers) or choices (strings)."""
-    meta = {'doc': doc, 'range': Range(low, high, low_open, high_open), 'choices': choices}
+         choices: tuple[str, ...] | None = None, read_only: bool = False) -> Any:
+    """Declare a dataclass field with its valid range (numbers) or choices (strings).
+
+    ``read_only``: fixed once a node runs (a time base, a seed, what the hardware is);
+    the node's descriptor says so and ``set_parameters`` refuses it.
+    """
+    meta = {'doc': doc, 'range': Range(low, high, low_open, high_open), 'choices': choices,
+            'read_only': read_only}
     return dataclasses.field(default=default, metadata=meta)
 
 

@@ -44,10 +44,10 @@ class EnvironmentParams(ParamGroup):
 class PlantParams(ParamGroup):
     """Everything the plant needs; defaults are the paper's §IV values."""
 
-    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='control period T [s]')
-    substeps: int = spec(10, low=1, high=10000, doc='RK4 sub-steps per control period')
+    period: float = spec(0.01, low=0.0, low_open=True, high=1.0, doc='control period T [s]', read_only=True)
+    substeps: int = spec(10, low=1, high=10000, doc='RK4 sub-steps per control period', read_only=True)
     u_max: float = spec(1.0, low=0.0, low_open=True, doc='actuator torque limit |u| <= u_max [N·m]')
-    seed: int = spec(0, low=0, high=2**31 - 1, doc='seed of the configuration path and the sensor noise')
+    seed: int = spec(0, low=0, high=2**31 - 1, doc='seed of the configuration path and the sensor noise', read_only=True)
     friction: FrictionParams = field(default_factory=FrictionParams)
     joint: JointParams = field(default_factory=JointParams)
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)

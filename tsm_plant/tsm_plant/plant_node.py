@@ -33,10 +33,8 @@ from tsm_plant.run_params import PlantRunParams
 class PlantNode(TsmNode):
     def __init__(self) -> None:
         super().__init__(c.NODE_NAMES[c.PLANT])
-        # The model's physics can change mid-run; time base, seed and sensors cannot.
-        self.params = ParameterGroup(self, PlantParams, on_change=self.reconfigure,
-                                     read_only=('period', 'substeps', 'seed', 'sensors',
-                                                'configuration')).value
+        # The model's physics can change mid-run; time base, seed and sensors cannot (specs).
+        self.params = ParameterGroup(self, PlantParams, on_change=self.reconfigure).value
         self.run = ParameterGroup(self, PlantRunParams).value
         peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER])
         self.plant = TsmPlant(self.params)

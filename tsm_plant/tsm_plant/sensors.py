@@ -12,11 +12,11 @@ from tsm_msgs_py.params import ParamGroup, spec
 
 @dataclass(frozen=True)
 class SensorParams(ParamGroup):
-    cpr: int = spec(3600, low=1, doc='encoder cycles per revolution (both encoders)')
-    quadrature: int = spec(4, low=1, high=4, doc='edges counted per cycle (x4 quadrature)')
-    pretension: float = spec(5.0, low=0.0, doc='tendon pretension T_pre [N]')
-    loadcell_noise: float = spec(0.01, low=0.0, doc='loadcell noise standard deviation [N]')
-    random_phase: bool = spec(True, doc='seeded sub-count phase of each encoder grating at start')
+    cpr: int = spec(3600, low=1, doc='encoder cycles per revolution (both encoders)', read_only=True)
+    quadrature: int = spec(4, low=1, high=4, doc='edges counted per cycle (x4 quadrature)', read_only=True)
+    pretension: float = spec(5.0, low=0.0, doc='tendon pretension T_pre [N]', read_only=True)
+    loadcell_noise: float = spec(0.01, low=0.0, doc='loadcell noise standard deviation [N]', read_only=True)
+    random_phase: bool = spec(True, doc='seeded sub-count phase of each encoder grating at start', read_only=True)
 
 
 def encoder_resolution(params: SensorParams) -> float:

@@ -1,0 +1,106 @@
+"""Runtime parameter changes mean what they say: a core reconfigured to new parameters
+computes exactly what a core built with them computes; read-only parameters are refused."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from tsm_controller.adaptive_backstepping import AdaptiveBackstepping, AdaptiveBacksteppingParams
+from tsm_controller.base import Feedback
+from tsm_controller.pid import Pid, PidParams
+from tsm_controller.reference import Reference, ReferenceParams
+from tsm_estimator.velocity_estimator import ESTIMATORS, Estimate
+from tsm_msgs_py.params import iter_specs
+
+CONTROLLERS = {'adaptive_backstepping': (AdaptiveBackstepping, AdaptiveBacksteppingParams),
+               'pid': (Pid, PidParams)}
+
+
+def other_value(f: dataclasses.Field):
+    """A valid value different from the default, or None if there is none to try."""
+    d, rng = f.default, f.metadata['range']
+    if isinstance(d, bool):
+        return not d
+    if isinstance(d, str):
+        others = [c for c in (f.metadata['choices'] or ()) if c != d]
+        return others[0] if others else None
+    for v in (d * 1.5, d * 0.7, d + 1, d - 1, 0.5):
+        v = int(round(v)) if isinstance(d, int) else float(v)
+        if v != d and rng.contains(v):
+            return v
+    return None
+
+
+def changes(params_cls):
+    out = []
+    for name, f in iter_specs(params_cls):
+        v = other_value(f)
+        if v is not None and not f.metadata['read_only'] and '.' not in name:
+            out.append((name, v))
+    return out
+
+
+ESTIMATOR_CASES = [(k, n, v) for k, (_, p) in ESTIMATORS.items() for n, v in changes(p)]
+CONTROLLER_CASES = [(k, n, v) for k, (_, p) in CONTROLLERS.items() for n, v in changes(p)]
+
+
+def encoder_stream(n: int = 400) -> list[float]:
+    step = math.pi / (2 * 3600)
+    return [step * math.floor(0.3 * math.sin(0.4 * math.pi * k * 0.01) / step) for k in range(n)]
+
+
+@pytest.mark.parametrize('kind,name,value', ESTIMATOR_CASES,
+                         ids=[f'{k}.{n}' for k, n, _ in ESTIMATOR_CASES])
+def test_reconfigured_estimator_equals_one_built_with_the_new_parameters(kind, name, value):
+    cls, params_cls = ESTIMATORS[kind]
+    new = dataclasses.replace(params_cls(), **{name: value})
+    changed, fresh = cls(params_cls()), cls(new)
+    stream = encoder_stream()
+    for x in stream[:100]:
+        changed.update(x)
+    changed.reconfigure(new)
+    changed.reset(stream[100])
+    fresh.reset(stream[100])
+    for x in stream[100:]:
+        assert changed.update(x) == fresh.update(x)
+
+
+@pytest.mark.parametrize('kind,name,value', CONTROLLER_CASES,
+                         ids=[f'{k}.{n}' for k, n, _ in CONTROLLER_CASES])
+def test_reconfigured_controller_equals_one_built_with_the_new_parameters(kind, name, value):
+    cls, params_cls = CONTROLLERS[kind]
+    try:
+        new = dataclasses.replace(params_cls(), **{name: value})
+    except ValueError:
+        pytest.skip(f'{name} = {value} conflicts with another default')
+    changed, fresh = cls(params_cls()), cls(new)
+    ref = Reference(ReferenceParams())
+    fb = lambda k: Feedback(joint=Estimate(0.01 * math.sin(k / 7), 0.1, 0.0),  # noqa: E731
+                            actuator=Estimate(0.0, 0.0, 0.0))
+    for k in range(50):
+        changed.update(ref.sample(k * 0.01), fb(k))
+    changed.reconfigure(new)
+    changed.reset()
+    fresh.reset()
+    for k in range(50, 200):
+        assert changed.update(ref.sample(k * 0.01), fb(k)) == fresh.update(ref.sample(k * 0.01), fb(k))
+        assert changed.diagnostics() == fresh.diagnostics()
+
+
+def test_time_base_and_estimator_kind_are_read_only_in_the_specs():
+    from tsm_estimator.config import EstimatorConfig
+    from tsm_plant.plant import PlantParams
+    specs = {n: f for n, f in iter_specs(EstimatorConfig)}
+    assert specs['kind'].metadata['read_only']
+    for n, f in specs.items():
+        if n.endswith('.period'):
+            assert f.metadata['read_only'], n
+    for cls in (AdaptiveBacksteppingParams, PidParams):
+        assert dict(iter_specs(cls))['period'].metadata['read_only']
+    plant = dict(iter_specs(PlantParams))
+    for n in ('period', 'substeps', 'seed', 'sensors.cpr', 'configuration.mode'):
+        assert plant[n].metadata['read_only'], n
+    assert not plant['friction.sigma'].metadata['read_only']
