@@ -1,4 +1,4 @@
-"""Writing TSM bags: rosbags' rosbag2 writer with small, flushed MCAP chunks.
+"""Writing TSM bags: rosbags' rosbag2 writer with small, flushed, checksummed MCAP chunks.
 
 rosbags keeps a chunk in memory until it holds 1 MiB (about 7 s of a TSM run) and
 leaves the file to Python's buffering. A recorder killed with SIGKILL would lose all of
@@ -6,26 +6,103 @@ that. Here a chunk is closed and flushed to the OS every 64 KiB (under half a se
 sim time), so a killed recording keeps all but its last fraction of a second; the run's
 metadata also goes to ``tsm-run.json`` beside the .mcap at start, so
 ``tsm-bag-recover`` can restore it.
+
+rosbags writes 0 (not computed) in each chunk's CRC and in the data section's CRC, so
+damage to a file cannot be detected. Here every chunk carries the CRC32 of its records,
+and the DataEnd record the CRC32 of everything before it (the MCAP spec's
+``uncompressed_crc`` and ``data_section_crc``); the format is otherwise rosbags'.
 """
 
 from __future__ import annotations
 
 import json
+import struct
+import zlib
 from pathlib import Path
+from typing import BinaryIO
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 CHUNK_BYTES = 64 * 1024
 RUN_FILE = 'tsm-run.json'
+OP_DATA_END = 0x0F
+# A chunk record: opcode, length, then message start and end time and uncompressed size
+# (u64 each) before the u32 CRC.
+CHUNK_CRC_AT = 1 + 8 + 3 * 8
+_U32 = struct.Struct('<I')
+
+
+class _CrcFile:
+    """The .mcap file as rosbags writes it: keeps the CRC32 of every byte written.
+
+    ``patch`` puts 4 bytes at a given file offset as they pass through, so a chunk gets
+    its CRC without a seek back. ``marks`` (while closing) maps each write's offset to the
+    CRC of the bytes before it: the DataEnd record's CRC.
+    """
+
+    def __init__(self, raw: BinaryIO, crc: int) -> None:
+        self._raw, self.crc, self._pos = raw, crc, raw.tell()
+        self.patch: tuple[int, bytes] | None = None
+        self.marks: dict[int, int] | None = None
+
+    def write(self, data) -> int:
+        if self.patch is not None and self._pos <= self.patch[0] < self._pos + len(data):
+            at, value = self.patch
+            data = bytearray(data)
+            data[at - self._pos:at - self._pos + len(value)] = value
+            self.patch = None
+        if self.marks is not None:
+            self.marks[self._pos] = self.crc
+        self.crc = zlib.crc32(data, self.crc)
+        self._pos += len(data)
+        return self._raw.write(data)
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        self._raw.flush()
+
+    def close(self) -> None:
+        self._raw.close()
 
 
 class _FlushingMcapWriter(McapWriter):
+    def __init__(self, path: Path, compression) -> None:
+        super().__init__(path, compression)
+        self.bio.flush()     # magic and header, written by rosbags: the CRC starts with them
+        self.bio = _CrcFile(self.bio, zlib.crc32(self.path.read_bytes()))
+
     def write(self, connection, timestamp: int, data) -> None:
         super().write(connection, timestamp, data)
         if self.chunk.bio.tell() >= CHUNK_BYTES:
             self.close_chunk()
             self.bio.flush()
+
+    def close_chunk(self) -> None:
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        self.bio.patch = (self.bio.tell() + CHUNK_CRC_AT, _U32.pack(crc))
+        super().close_chunk()
+        if self.bio.patch is not None:
+            raise RuntimeError('rosbags wrote its chunk record in an unexpected layout: no CRC')
+
+    def close(self, version: int, metadata: str) -> None:
+        self.bio.marks = marks = {}
+        end_of_chunks = self.bio.tell()
+        super().close(version, metadata)
+        # rosbags wrote DataEnd with CRC 0; it follows the last chunk and the metadata record.
+        with self.path.open('r+b') as fh:
+            pos = end_of_chunks
+            while True:
+                fh.seek(pos)
+                head = fh.read(9)
+                if len(head) < 9:
+                    raise RuntimeError(f'{self.path}: no DataEnd record after byte {end_of_chunks}')
+                if head[0] == OP_DATA_END:
+                    fh.write(_U32.pack(marks[pos]))
+                    return
+                pos += 9 + int.from_bytes(head[1:], 'little')
 
 
 class BagWriter(Writer):
