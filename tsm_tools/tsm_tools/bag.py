@@ -80,9 +80,21 @@ def decode_joint_state(raw: bytes) -> tuple[int, tuple[str, ...], tuple[float, .
     return sec * 1_000_000_000 + nsec, names, arrays[0], arrays[1], arrays[2]
 
 
+def _has_layout(raw: bytes, want: tuple[str, ...] | None) -> bool:
+    """Whether ``raw`` parses as a JointState with the joint names ``want`` (None: any)."""
+    try:
+        names, _, fields = joint_state_layout(raw)
+    except (struct.error, UnicodeDecodeError):
+        return False
+    if any(off + 8 * n > len(raw) for off, n in fields):
+        return False
+    return want is None or (names == tuple(want) and all(n in (0, len(want)) for _, n in fields))
+
+
 def _block(part, size: int) -> np.ndarray:
     """(n, size) bytes: the first ``size`` bytes of every message of ``part``."""
-    return part.buf[part.start[:, None] + np.arange(size)[None, :]]
+    from tsm_tools.mcap_scan import byte_rows
+    return byte_rows(part.buf, part.start, size)
 
 
 def decode_parts(topic: str, parts: list) -> 'Series':
@@ -102,8 +114,7 @@ def decode_parts(topic: str, parts: list) -> 'Series':
     for part in parts:
         for i in range(part.log_time.size):
             raw = message_bytes(part, i)
-            names, _, fields = joint_state_layout(raw)
-            if want is None or (names == tuple(want) and all(n in (0, len(want)) for _, n in fields)):
+            if _has_layout(raw, want):
                 first = raw
                 break
         if first is not None:
@@ -167,31 +178,64 @@ def metadata(bag: Path) -> dict:
     if not path.is_file():
         return {}
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError:
+        data = yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError):
         raise BagError(f'{path}: metadata.yaml is not valid YAML') from None
-    return data.get('rosbag2_bagfile_information', {}) if isinstance(data, dict) else {}
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read metadata.yaml ({exc.strerror})') from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise BagError(f'{path}: metadata.yaml holds a {type(data).__name__}, not a mapping')
+    info = data.get('rosbag2_bagfile_information')
+    if info is None:
+        return {}
+    if not isinstance(info, dict):
+        raise BagError(f'{path}: rosbag2_bagfile_information is a {type(info).__name__}, not a mapping')
+    return info
 
 
 def custom_data(bag: Path) -> dict[str, str]:
-    return dict(metadata(bag).get('custom_data') or {})
+    """The run's metadata (``custom_data``), every value a string as rosbag2 stores it."""
+    custom = metadata(bag).get('custom_data')
+    if custom is None:
+        return {}
+    if not isinstance(custom, dict):
+        raise BagError(f"{Path(bag) / 'metadata.yaml'}: custom_data is a {type(custom).__name__}, "
+                       'not a mapping')
+    return {str(k): str(v) for k, v in custom.items()}
+
+
+def check_types(scanned, path: Path) -> None:
+    """A one-line :class:`BagError` if a contract topic is stored with another message type."""
+    types = {t.name: t.type for t in c.ALL_TOPICS}
+    for ch in scanned.channels.values():
+        want = types.get(ch.topic)
+        if want is not None and ch.schema_name != want:
+            raise BagError(f'{path}: {ch.topic} is stored as {ch.schema_name or "(no schema)"!r}, '
+                           f'the contract type is {want}')
 
 
 def scan_bag(bag: Path):
     """Scan every .mcap file of a bag (see :mod:`tsm_tools.mcap_scan`)."""
     from tsm_tools.mcap_scan import McapFormatError, Scan, scan
-    total = Scan()
+    total = Scan(data_crc=True)
     for path in mcap_files(bag):
         if path.stat().st_size == 0:
             raise BagError(f'{path}: empty file, not an MCAP bag')
         try:
             part = scan(path)
         except McapFormatError as exc:
-            raise BagError(f'{path}: {exc}') from None
+            hint = '; tsm-bag-recover copies its intact chunks' if str(exc).startswith('damaged') else ''
+            raise BagError(f'{path}: {exc}{hint}') from None
+        check_types(part, path)
         if part.truncated:
             raise BagError(f'{path}: truncated MCAP file (the recording was cut short); '
                            'tsm-bag-recover rebuilds a readable bag from it')
         offset = max(total.channels, default=0) + 1 if total.channels else 0
+        total.chunks += part.chunks
+        total.unverified += part.unverified
+        total.data_crc &= part.data_crc
         for cid, ch in part.channels.items():
             total.channels[cid + offset] = ch
             total.parts[cid + offset] = part.parts.get(cid, [])
