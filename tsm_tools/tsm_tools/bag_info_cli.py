@@ -10,8 +10,20 @@ import numpy as np
 
 from tsm_tools.bag import BagError, custom_data, metadata, scan_bag
 from tsm_tools.cli import fail
+from tsm_tools.mcap_scan import Scan
 
 PROG = 'tsm-bag-info'
+
+
+def integrity(s: Scan) -> str:
+    """What the CRCs verified of a scanned bag (damage would have raised BagError)."""
+    if s.data_crc:
+        return f'verified (data section CRC32, {s.chunks} chunks)'
+    if not s.unverified:
+        return f'verified ({s.chunks} chunk CRC32s)' if s.chunks else 'none (no chunks)'
+    if s.unverified == s.chunks:
+        return 'unverified (no CRC: written before chunk CRCs)'
+    return f'{s.chunks - s.unverified} of {s.chunks} chunks verified, {s.unverified} without CRC'
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,6 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'bag:        {args.bag}')
         print(f"storage:    {meta.get('storage_identifier', 'mcap')} (metadata.yaml "
               f"{'present' if meta else 'missing'})")
+        print(f'checksums:  {integrity(s)}')
         print(f'duration:   {duration:.3f} s (sim time {first / 1e9 if first is not None else 0:.3f} .. '
               f'{last / 1e9 if last is not None else 0:.3f} s)')
         print(f'messages:   {total}')

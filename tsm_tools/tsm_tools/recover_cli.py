@@ -1,11 +1,18 @@
-"""tsm-bag-recover: rebuild a readable bag from a recording that was cut short.
+"""tsm-bag-recover: rebuild a readable bag from a recording that was cut short or damaged.
 
     tsm-bag-recover BAG [--out DIR]
 
 A recorder killed with SIGKILL leaves no metadata.yaml and an .mcap without its summary,
 perhaps ending inside a record. This reads every complete message (the chunk indexes
 where they exist, the records themselves where not), writes them unchanged into a new
-bag (default: BAG-recovered), and restores the run's metadata from tsm-run.json.
+bag (default: BAG-recovered), and restores the run's metadata from tsm-run.json (or
+metadata.yaml).
+
+Damaged bytes are skipped, never copied: after a record that fails its CRC or does not
+parse, the scan resumes at the next chunk record whose CRC verifies, so every intact
+chunk comes back, and the output lists each dropped byte range. Chunks with CRC 0 (bags
+written before chunk CRCs) cannot be verified: they are copied as read, and after
+damage among them there is no chunk to resume at.
 """
 
 from __future__ import annotations
@@ -13,56 +20,122 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from rosbags.typesys import Stores, get_typestore
 
-from tsm_tools.bag import BagError, mcap_files
+from tsm_msgs_py import contract as c
+
+from tsm_tools.bag import BagError, check_types, custom_data, mcap_files
 from tsm_tools.bag_writer import RUN_FILE, BagWriter
 from tsm_tools.cli import CliError, fail
-from tsm_tools.mcap_scan import McapFormatError, message_bytes, scan
+from tsm_tools.mcap_scan import McapFormatError, Scan, message_bytes, scan
 
 PROG = 'tsm-bag-recover'
 
 
-def recover(bag: Path, out: Path) -> dict[str, int]:
-    if out.exists():
-        raise CliError(f'{out} exists already; choose another --out')
-    custom: dict[str, str] = {}
+@dataclass
+class Recovery:
+    counts: dict[str, int] = field(default_factory=dict)   # messages recovered per topic
+    notes: list[str] = field(default_factory=list)         # what was lost or not verified, a line each
+    dropped_bytes: int = 0
+    undefined: int = 0      # messages dropped for want of their channel's definition
+
+
+def run_metadata(bag: Path) -> dict[str, str]:
+    """The run's metadata: tsm-run.json (written at start), else metadata.yaml's custom_data."""
     run_file = bag / RUN_FILE if bag.is_dir() else None
     if run_file is not None and run_file.is_file():
         try:
-            custom = {str(k): str(v) for k, v in json.loads(run_file.read_text()).items()}
-        except ValueError:
-            custom = {}
-    counts: dict[str, int] = {}
+            custom = json.loads(run_file.read_text())
+        except (ValueError, OSError):
+            custom = None
+        if isinstance(custom, dict):
+            return {str(k): str(v) for k, v in custom.items()}
+    return custom_data(bag) if bag.is_dir() else {}
+
+
+def _notes(path: Path, s: Scan, rec: Recovery) -> None:
+    for d in s.dropped:
+        rec.dropped_bytes += d.end - d.start
+        rec.notes.append(f'dropped {path.name} bytes {d.start}..{d.end} ({d.end - d.start} bytes): {d.reason}')
+    if s.unverified:
+        rec.notes.append(f'unverified: {s.unverified} of {s.chunks} chunks of {path.name} carry no CRC '
+                         '(written before chunk CRCs): copied as read, damage in them cannot be detected')
+    if s.undefined:
+        rec.undefined += s.undefined
+        rec.notes.append(f'dropped {s.undefined} messages of {path.name} whose channel definition was lost')
+    if s.truncated:
+        rec.notes.append(f'{path.name} was cut short (no DataEnd record): its last, incomplete record is lost')
+
+
+def _check_summary_channels(path: Path, s: Scan, rec: Recovery) -> None:
+    """Channels known only from the summary (no CRC): contract topics, with the contract's type."""
+    types = {t.name: t.type for t in c.ALL_TOPICS}
+    for cid in sorted(s.from_summary):
+        ch = s.channels[cid]
+        if ch.topic not in types:
+            lost = sum(p.log_time.size for p in s.parts.pop(cid, []))
+            del s.channels[cid]
+            rec.undefined += lost
+            rec.notes.append(f'dropped {lost} messages of {path.name} on channel {cid}: its only definition, '
+                             f'in the summary, names {ch.topic!r}, not a contract topic (damaged)')
+            continue
+        if ch.schema_name != types[ch.topic]:
+            rec.notes.append(f'{ch.topic} in {path.name}: its schema in the summary reads '
+                             f'{ch.schema_name or "(none)"!r}; typed {types[ch.topic]} from the contract')
+            ch.schema_name = types[ch.topic]
+    if s.from_summary:
+        rec.notes.append(f'{len(s.from_summary)} channel definitions of {path.name} taken from its summary '
+                         'section (the chunk holding them was dropped)')
+
+
+def recover(bag: Path, out: Path) -> Recovery:
+    if out.exists():
+        raise CliError(f'{out} exists already; choose another --out')
+    custom = run_metadata(bag)
+    rec = Recovery()
     rows = []
     types: dict[str, str] = {}
     for path in mcap_files(bag):
         if path.stat().st_size == 0:
+            rec.notes.append(f'{path.name} is empty')
             continue
         try:
-            s = scan(path)
+            s = scan(path, resync=True)
         except McapFormatError as exc:
             raise BagError(f'{path}: {exc}') from None
+        _check_summary_channels(path, s, rec)
+        check_types(s, path)
+        _notes(path, s, rec)
         for cid, ch in s.channels.items():
             types[ch.topic] = ch.schema_name
             for part in s.parts.get(cid, []):
                 for i in range(part.log_time.size):
                     rows.append((int(part.log_time[i]), ch.topic, message_bytes(part, i)))
     if not rows:
-        raise BagError(f'{bag}: no complete message to recover')
+        lost = []
+        if rec.dropped_bytes:
+            lost.append(f'{rec.dropped_bytes} damaged bytes dropped')
+        if rec.undefined:
+            lost.append(f'{rec.undefined} messages dropped without a channel definition')
+        lost = f" ({', '.join(lost)})" if lost else ''
+        raise BagError(f'{bag}: no complete message to recover{lost}')
     rows.sort(key=lambda r: r[0])
     custom['recovered_from'] = str(bag)
+    custom['recovered_dropped_bytes'] = str(rec.dropped_bytes)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     writer = BagWriter(out, custom=custom)
     writer.open()
-    conns = {t: writer.add_connection(t, ty, typestore=typestore) for t, ty in sorted(types.items())}
+    present = {r[1] for r in rows}
+    conns = {t: writer.add_connection(t, ty, typestore=typestore)
+             for t, ty in sorted(types.items()) if t in present}
     for log_time, topic, raw in rows:
         writer.write(conns[topic], log_time, raw)
-        counts[topic] = counts.get(topic, 0) + 1
+        rec.counts[topic] = rec.counts.get(topic, 0) + 1
     writer.close()
-    return counts
+    return rec
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,10 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         out = args.out or args.bag.with_name(args.bag.name + '-recovered')
-        counts = recover(args.bag, out)
-        print(f'{out}: {sum(counts.values())} messages recovered')
-        for topic, n in sorted(counts.items()):
+        rec = recover(args.bag, out)
+        print(f'{out}: {sum(rec.counts.values())} messages recovered')
+        for topic, n in sorted(rec.counts.items()):
             print(f'  {topic:24s} {n:8d}')
+        for note in rec.notes:
+            print(note)
         return 0
     except (CliError, BagError) as exc:
         fail(PROG, str(exc))
