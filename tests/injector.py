@@ -4,21 +4,26 @@
 
 Waits until the plant and the estimator subscribe and the run has started, then sends COUNT of each kind on each
 topic: NaN, Inf, a wrong-length array and unknown joint names. Stamps are 900 s and up,
-outside any test run, so the analysis can tell them apart. Prints the number sent.
+outside any test run, so the analysis can tell them apart. With TSM_INJECT_KEY set, the
+messages are signed with it (so that the nodes' checks after the tag are exercised).
+Prints the number sent.
 """
 
 import math
+import os
 import sys
 import time
 
 import rclpy
 from sensor_msgs.msg import JointState
 
-from tsm_msgs_py import contract as c
+from tsm_msgs_py import contract as c, trust
+from tsm_msgs_py.cdr import encode_joint_state
 
 
 def main() -> int:
     count = int(sys.argv[1])
+    key = bytes.fromhex(os.environ['TSM_INJECT_KEY']) if os.environ.get('TSM_INJECT_KEY') else None
     rclpy.init()
     node = rclpy.create_node('tsm_injector')
     qos = c.qos_profile()
@@ -52,8 +57,8 @@ def main() -> int:
                 (['motor_%d' % j for j in range(n)], [0.0] * n),
             ]
             for names_i, values in bad:
-                msg = c.joint_state(base + sent * 1000, names_i, **{field: values})
-                pubs[topic].publish(msg)
+                raw = encode_joint_state(base + sent * 1000, names_i, **{field: values})
+                pubs[topic].publish(raw if key is None else trust.sign(key, topic, raw))
                 sent += 1
         time.sleep(0.005)
     for p in pubs.values():

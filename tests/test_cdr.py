@@ -119,16 +119,17 @@ class _Pub:
 
 @pytest.fixture
 def guarded():
-    from tsm_msgs_py.node_support import InputGuard
+    from tsm_msgs_py.node_support import EventLog, InputGuard
     node, pub = _Node(), _Pub()
-    return InputGuard(node, 'command', pub), node, pub
+    return InputGuard(node, 'command', c.COMMAND, EventLog(node, pub)), node, pub
 
 
 def test_input_guard_counts_undecodable_bytes_as_malformed(guarded):
     guard, node, pub = guarded
     good = encode_joint_state(STAMP, c.COMMAND_NAMES, effort=(0.5,))
-    assert guard.decode(good, 0).effort == (0.5,)
-    assert guard.decode(good[:9], 7) is None and guard.decode(b'junk', 7) is None
+    read = lambda raw, ns: guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=ns)  # noqa: E731
+    assert read(good, 0) == (STAMP, [(0.5,)])
+    assert read(good[:9], 7) is None and read(b'junk', 7) is None
     assert guard.counts == {'malformed': 2}
     assert len(node.logger.lines) == 1 and 'rejected (malformed)' in node.logger.lines[0]
     (diag,) = pub.sent
@@ -148,4 +149,32 @@ def test_input_guard_read_returns_fields_or_counts_the_defect(guarded):
     nan = encode_joint_state(STAMP, names, position=(math.nan, 0.0))
     assert guard.read(nan, names, ('position',), report_ns=0) is None
     assert guard.read(b'junk', names, ('position',), report_ns=0) is None
-    assert guard.counts == {'stamp': 1, 'names': 1, 'length': 1, 'non-finite': 1, 'malformed': 1}
+    assert guard.read(good, names, ('position',), report_ns=0, until_ns=STAMP - 1) is None
+    assert guard.counts == {'stamp': 1, 'names': 1, 'length': 1, 'non-finite': 1, 'malformed': 1,
+                            'future': 1}
+
+
+def test_input_guard_with_a_key_takes_only_signed_messages():
+    from tsm_msgs_py import trust
+    from tsm_msgs_py.node_support import EventLog, InputGuard
+    node, pub = _Node(), _Pub()
+    key = bytes(range(32))
+    guard = InputGuard(node, 'command', c.COMMAND, EventLog(node, pub), key)
+    raw = encode_joint_state(STAMP, c.COMMAND_NAMES, effort=(0.5,))
+    assert guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=3) is None
+    assert guard.read(trust.sign(bytes(32), c.COMMAND, raw), c.COMMAND_NAMES, ('effort',), report_ns=4) is None
+    assert guard.read(trust.sign(key, c.ESTIMATE, raw), c.COMMAND_NAMES, ('effort',), report_ns=5) is None
+    assert guard.read(trust.sign(key, c.COMMAND, raw), c.COMMAND_NAMES, ('effort',),
+                      report_ns=6) == (STAMP, [(0.5,)])
+    assert guard.counts == {'unauthenticated': 3}
+    # Reports carry the node's time, never the refused message's stamp.
+    assert [c.stamp_to_ns(d.header.stamp) for d in pub.sent] == [3]
+
+
+def test_event_log_stamps_in_order():
+    from tsm_msgs_py.node_support import EventLog
+    node, pub = _Node(), _Pub()
+    log = EventLog(node, pub)
+    for ns in (50, 20, 70):
+        log.report(ns, 1, 'x', {})
+    assert [c.stamp_to_ns(d.header.stamp) for d in pub.sent] == [50, 50, 70]

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from graph_helpers import BIN, kill_node, reap, run_until, tsm
-from tsm_msgs_py import contract as c
+from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import iter_raw, read_series, tracking
 from tsm_tools.launch import run_graph
 from tsm_tools.scenarios import load
@@ -48,7 +48,9 @@ def test_graph_mse_equals_the_offline_simulator(lockstep_bags):
 
 def test_two_lockstep_runs_give_identical_commands(lockstep_bags):
     a, b = commands(lockstep_bags['a'].bag), commands(lockstep_bags['b'].bag)
-    assert len(a) == SAMPLES and a == b
+    # Byte for byte but for the tag in frame_id: each run signs with a key of its own.
+    assert len(a) == SAMPLES and [trust.unsigned(m) for m in a] == [trust.unsigned(m) for m in b]
+    assert all(x != y for x, y in zip(a, b))
 
 
 def test_one_message_per_sample_on_every_topic(lockstep_bags):

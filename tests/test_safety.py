@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from graph_helpers import BIN, kill_node, reap, run_until
-from tsm_msgs_py import contract as c
+from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import read_series
 from tsm_tools.launch import Domain, run_graph
 from tsm_tools.scenarios import load
@@ -70,6 +70,10 @@ def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
     bag = tmp_path / 'dirty'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=str(tmp_path / 'log'))
+    # The injector signs with the run's key, so its messages pass the tag and meet the
+    # checks behind it (test_trust covers unsigned ones).
+    key = trust.new_key()
+    env[trust.KEY_ENV] = env['TSM_INJECT_KEY'] = key
     # The injector starts first and fires as soon as the nodes subscribe, so it cannot
     # miss a short run on a slow machine.
     injector = subprocess.Popen([sys.executable, str(HERE / 'injector.py'), '25'], env=env,
@@ -77,7 +81,8 @@ def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
     launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '6',
                                '--duration', '40', '--bag', str(bag), '--domain-id', str(domain_id),
                                '--no-progress', '--json'],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              cwd=tmp_path)
     try:
         inj_out, inj_err = injector.communicate(timeout=120)
         out, err = launch.communicate(timeout=300)
@@ -108,3 +113,41 @@ def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
     # Every one of the 100 messages a node received was refused, none accepted.
     state = read_series(bag, [c.PLANT_STATE])[c.PLANT_STATE]
     assert int(state.column('position', 'rejected_commands')[-1]) <= 100
+
+
+def test_frozen_estimator_backlog_never_reaches_the_control_law(tmp_path):
+    """Realtime: the estimator held 2 s (SIGSTOP) answers the queued samples in a burst on
+    SIGCONT; the controller acts on none of them, and its events are stamped in order."""
+    import signal
+    import time
+    from graph_helpers import children
+
+    def freeze(p):
+        pid = next(pid for pid, cmd in children(p.pid).items() if 'estimator_node' in cmd)
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(2.0)
+        os.kill(pid, signal.SIGCONT)
+        # Reliable delivery repairs what the stopped reader missed before it hands on
+        # anything newer: the backlog can take a few seconds to arrive.
+        time.sleep(6.0)
+        p.send_signal(signal.SIGINT)
+
+    bag = tmp_path / 'frozen'
+    proc, err = run_until(bag, tmp_path, '--mode', 'realtime', size=300_000, then=freeze)
+    assert proc.returncode == 130, err
+    s = read_series(bag, [c.ESTIMATE, c.REFERENCE, c.COMMAND, c.ENCODERS])
+    acted = s[c.REFERENCE].stamps          # one reference per estimate the law acted on
+    gaps = np.diff(acted)
+    k = int(np.argmax(gaps))
+    assert gaps[k] >= 1.8e9, 'the controller acted on estimates queued during the freeze'
+    # The estimator did answer those samples (in the burst): they are in the bag.
+    est = s[c.ESTIMATE].stamps
+    assert np.sum((est > acted[k]) & (est < acted[k + 1])) >= 150
+    # Control resumed, and no command was sent for a sample the plant never published.
+    assert acted.size > k + 50
+    assert s[c.COMMAND].stamps.max() <= s[c.ENCODERS].stamps.max()
+    events = [e for e in diagnostics(bag) if e[1] == 'tsm_controller']
+    stamps = [e[0] for e in events]
+    assert stamps == sorted(stamps)
+    kinds = [e[3] for e in events if 'watchdog' in e[3]]
+    assert kinds[:2] == ['watchdog tripped: zero torque', 'watchdog cleared: control resumed'], kinds

@@ -6,6 +6,11 @@ Watchdog: when no fresh estimate has come for ``watchdog.periods`` control perio
 node commands zero torque, warns once, counts the event and reports it on /diagnostics;
 it resumes with the first fresh estimate. Time is the sample clock: the node's sim time in lockstep
 (the plant keeps stepping on its command time-out), a steady wall clock in realtime.
+
+Realtime, after a stall (the watchdog tripped, or this node itself was held up as long):
+the estimates that queued up meanwhile arrive in a burst, all of them stale. None of
+them reaches the control law: control resumes with an estimate stamped within the
+watchdog's periods of the sample due by the wall clock (see ``stale``).
 """
 
 from __future__ import annotations
@@ -20,10 +25,14 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_estimator.velocity_estimator import Estimate
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import encode_joint_state
 from tsm_msgs_py.node_support import (
-    InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
+    EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,
+    declare_peers, main_for, run_key, stamp_horizon)
 from tsm_controller.watchdog import WatchdogParams
+
+
+# Realtime resynchronization after a trip, when no stamp is due (see ControllerNode.stale).
+RESYNC = 10
 
 
 class ControllerNode(TsmNode):
@@ -44,13 +53,21 @@ class ControllerNode(TsmNode):
         self.gate = ReadyGate(self, c.CONTROLLER, peers)
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.ESTIMATE] = self.sub
-        self.guard = InputGuard(self, 'estimate', self.diag)
+        key = run_key()
+        self.signer = Signer(key)
+        self.events = EventLog(self, self.diag)
+        self.guard = InputGuard(self, 'estimate', c.ESTIMATE, self.events, key)
+        self.peers = peers
         self.period_ns = c.sample_ns(1, self.config.period)
         self.last_ns: int | None = None       # stamp of the last accepted estimate
         self.last_wall = 0.0
+        self.previous: tuple[int, float] | None = None   # stamp, wall time of the last since a trip
+        self.paced = 0          # estimates in a row since a trip that came at the sample rate
+        self.clock = PlausibleClock(self.period_ns)   # lockstep: /clock without foreign jumps
         self.tripped = False
         self.trips = 0
-        if self.get_parameter('use_sim_time').value:
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
+        if self.sim_time:
             # Every /clock update the node's TimeSource applies is a forward jump: the
             # watchdog rides on it instead of a second /clock subscription.
             from rclpy.clock import JumpThreshold
@@ -70,24 +87,48 @@ class ControllerNode(TsmNode):
     def on_clock(self, _jump) -> None:
         now = self.get_clock().now().nanoseconds
         n = self.watchdog.periods
-        if n and self.last_ns is not None and now - self.last_ns >= n * self.period_ns:
+        if not self.clock.update(now) or not n or self.last_ns is None:
+            return
+        if now - self.last_ns >= n * self.period_ns:
             self.trip(now)
 
     def on_wall_tick(self) -> None:
         n = self.watchdog.periods
         if n and self.last_ns is not None and time.monotonic() - self.last_wall >= n * self.config.period:
-            late = int((time.monotonic() - self.last_wall) / self.config.period)
-            self.trip(self.last_ns + late * self.period_ns)
+            self.trip(self.last_ns + n * self.period_ns)
+
+    def plant_listening(self) -> bool:
+        """Whether the plant still subscribes to the commands (it has not stopped)."""
+        expected = c.subscribers_of(c.COMMAND, self.peers.roles)
+        return self.pubs[c.COMMAND].get_subscription_count() >= expected
 
     def trip(self, stamp_ns: int) -> None:
-        if not self.tripped:
+        """Zero torque. Lockstep: a zero command for every sample while tripped (none once
+        the plant has stopped). Realtime: no command, since any stamp after the last
+        sample answered may be one the plant never publishes; the plant's own
+        ``command_max_age`` is the safe state there (a rig driver's must be too)."""
+        first = not self.tripped
+        if first:
             self.tripped = True
+            self.previous, self.paced = None, 0
             self.trips += 1
             self.get_logger().warning(f'watchdog: no fresh estimate for {self.watchdog.periods} '
                                       'periods, commanding zero torque')
-            self.diag.publish(c.diagnostic(stamp_ns, self.get_name(), 2, 'watchdog tripped: zero torque',
-                                           {'trips': self.trips, 'last_estimate_ns': self.last_ns}))
-        self.pubs[c.COMMAND].publish(encode_joint_state(stamp_ns, c.COMMAND_NAMES, effort=(0.0,)))
+            self.events.report(stamp_ns, 2, 'watchdog tripped: zero torque',
+                               {'trips': self.trips, 'last_estimate_ns': self.last_ns})
+        if not self.sim_time or not self.plant_listening():
+            return
+        self.pubs[c.COMMAND].publish(self.signer.joint_state(c.COMMAND, stamp_ns, c.COMMAND_NAMES,
+                                                             effort=(0.0,)))
+
+    def known_ns(self, now: float) -> int:
+        """The newest sim time this node knows: its /clock, or its last estimate plus wall time since."""
+        if self.sim_time:
+            self.clock.update(self.get_clock().now().nanoseconds)
+            return self.clock.ns
+        if self.last_ns is None:
+            return 0
+        return self.last_ns + int((now - self.last_wall) * 1e9)
 
     def reconfigure(self, config: ControllerConfig) -> None:
         """New gains take effect on the next sample; adaptive states are kept."""
@@ -98,27 +139,59 @@ class ControllerNode(TsmNode):
         self.reference = Reference(config.reference)
         self.config = config
 
+    def stale(self, now: float, ns: int) -> bool:
+        """Realtime, after a trip: whether this estimate is part of the backlog a stall left.
+
+        It is not if its stamp is within the watchdog's periods of the sample the wall
+        clock says is due (the last accepted stamp plus the wall time since). Should the
+        plant's own clock have fallen behind the wall, no stamp is ever due: then the
+        stream is taken back once RESYNC estimates in a row have advanced their stamps no
+        faster than the wall clock (a backlog advances a period in microseconds).
+        """
+        if self.sim_time or self.last_ns is None:
+            return False
+        n = self.watchdog.periods
+        if n and not self.tripped and now - self.last_wall >= n * self.config.period:
+            self.trip(self.last_ns + n * self.period_ns)     # this node was held up itself
+        if not self.tripped:
+            return False
+        previous, self.previous = self.previous, (ns, now)
+        if previous is not None and ns - previous[0] <= (now - previous[1]) * 1e9 + self.period_ns / 4:
+            self.paced += 1
+        else:
+            self.paced = 0
+        due = self.last_ns + int((now - self.last_wall) * 1e9)
+        return ns < due - n * self.period_ns and self.paced < RESYNC
+
     def on_estimate(self, raw: bytes) -> None:
+        now = time.monotonic()
+        known = self.known_ns(now)
         got = self.guard.read(raw, c.ESTIMATE_NAMES, ('position', 'velocity', 'effort'),
-                              report_ns=self.last_ns or 0, after_ns=self.last_ns)
+                              report_ns=self.last_ns or 0, after_ns=self.last_ns,
+                              until_ns=stamp_horizon(self.last_ns, known, self.period_ns))
         if got is None:
             return
         ns, (pos, vel, acc) = got
-        self.last_ns, self.last_wall = ns, time.monotonic()
+        if self.stale(now, ns):
+            self.guard.reject('stale', 'queued during a stall; control resumes at the sample rate',
+                              self.last_ns or 0)
+            return
+        self.last_ns, self.last_wall = ns, now
         if self.tripped:
             self.tripped = False
             self.get_logger().info('watchdog: estimates are back, control resumed')
-            self.diag.publish(c.diagnostic(ns, self.get_name(), 0, 'watchdog cleared: control resumed',
-                                           {'trips': self.trips}))
+            self.events.report(ns, 0, 'watchdog cleared: control resumed', {'trips': self.trips})
         ref = self.reference.sample(ns / 1e9)
         fb = Feedback(actuator=Estimate(pos[0], vel[0], acc[0]), joint=Estimate(pos[1], vel[1], acc[1]))
         u = self.controller.update(ref, fb)
-        self.pubs[c.COMMAND].publish(encode_joint_state(ns, c.COMMAND_NAMES, effort=(u,)))
-        self.pubs[c.REFERENCE].publish(encode_joint_state(
-            ns, c.REFERENCE_NAMES, position=(ref.position,), velocity=(ref.velocity,),
+        enc = self.signer.joint_state
+        self.pubs[c.COMMAND].publish(enc(c.COMMAND, ns, c.COMMAND_NAMES, effort=(u,)))
+        self.pubs[c.REFERENCE].publish(enc(
+            c.REFERENCE, ns, c.REFERENCE_NAMES, position=(ref.position,), velocity=(ref.velocity,),
             effort=(ref.acceleration,)))
         diag = self.controller.diagnostics()
-        self.pubs[c.CONTROLLER_STATE].publish(encode_joint_state(ns, tuple(diag), position=tuple(diag.values())))
+        self.pubs[c.CONTROLLER_STATE].publish(enc(c.CONTROLLER_STATE, ns, tuple(diag),
+                                                  position=tuple(diag.values())))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -6,14 +6,15 @@ Reacts to each encoder message; the estimate carries the encoder message's stamp
 from __future__ import annotations
 
 import sys
+import time
 
 from sensor_msgs.msg import JointState
 
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import encode_joint_state
 from tsm_msgs_py.node_support import (
-    InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
+    EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,
+    declare_peers, main_for, run_key, stamp_horizon)
 
 
 class EstimatorNode(TsmNode):
@@ -29,8 +30,14 @@ class EstimatorNode(TsmNode):
         self.gate = ReadyGate(self, c.ESTIMATOR, peers)
         self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
         self.gate.subscriptions[c.ENCODERS] = self.sub
-        self.guard = InputGuard(self, 'encoder message', self.diag)
+        key = run_key()
+        self.signer = Signer(key)
+        self.guard = InputGuard(self, 'encoder message', c.ENCODERS, EventLog(self, self.diag), key)
         self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
+        self.last_wall = 0.0
+        self.sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.period_ns = c.sample_ns(1, self.config.period)
+        self.clock = PlausibleClock(self.period_ns)
         self.count_step = 2 * 3.141592653589793 / (4 * self.config.tilli.cpr)
 
     def reconfigure(self, config: EstimatorConfig) -> None:
@@ -39,9 +46,20 @@ class EstimatorNode(TsmNode):
             est.reconfigure(getattr(config, config.kind))
         self.config = config
 
+    def known_ns(self) -> int:
+        """The newest sim time this node knows: its /clock, or its last sample plus wall time since."""
+        if self.sim_time:
+            self.clock.update(self.get_clock().now().nanoseconds)
+            return self.clock.ns
+        if self.last is None:
+            return 0
+        return self.last[0] + int((time.monotonic() - self.last_wall) * 1e9)
+
     def on_encoders(self, raw: bytes) -> None:
         t_last = self.last[0] if self.last else None
-        got = self.guard.read(raw, c.ENCODER_NAMES, ('position',), report_ns=t_last or 0, after_ns=t_last)
+        known = self.known_ns()
+        got = self.guard.read(raw, c.ENCODER_NAMES, ('position',), report_ns=t_last or 0,
+                              after_ns=t_last, until_ns=stamp_horizon(t_last, known, self.period_ns))
         if got is None:
             return
         ns, ((x_a, x_j),) = got
@@ -52,9 +70,10 @@ class EstimatorNode(TsmNode):
                 self.guard.reject('jump', f'encoder jump larger than {reach:.4g} rad in one sample', ns)
                 return
         self.last = (ns, x_a, x_j)
+        self.last_wall = time.monotonic()
         a, j = self.actuator.update(x_a), self.joint.update(x_j)
-        self.pub.publish(encode_joint_state(
-            ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
+        self.pub.publish(self.signer.joint_state(
+            c.ESTIMATE, ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
             velocity=(a.velocity, j.velocity), effort=(a.acceleration, j.acceleration)))
 
 

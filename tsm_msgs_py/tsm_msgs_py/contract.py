@@ -52,6 +52,10 @@ RECORDER_LEAD = 300
 # Environment variable naming the pid of the process that started a node (tsm-launch):
 # the node takes SIGTERM when that process dies, so no node outlives its run.
 PARENT_ENV = 'TSM_PARENT_PID'
+# How far past the newest sim time it knows a node accepts an input stamp [periods]
+# (node_support.stamp_horizon): a sample comes every period, so one stamped much later
+# is not from this run's plant.
+STAMP_LEAD = 100
 ACK_TIMEOUT_STOPPED = 5.0
 ACK_TIMEOUT_FINISHED = 20.0
 

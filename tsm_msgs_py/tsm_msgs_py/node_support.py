@@ -23,8 +23,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from tsm_msgs_py import contract
-from tsm_msgs_py.cdr import CdrError, JointStateData, decode_joint_state
+from tsm_msgs_py import contract, trust
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
 from tsm_msgs_py.params import (
     ParameterError, build, check_value, describe_field, iter_specs, to_flat)
 
@@ -330,7 +330,7 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
     times that). The recorder drains, so that what its peers sent before they stopped is
     in the bag.
     """
-    node = None
+    node = spinner = None
     stop: list[float] = []
     try:
         # Our own SIGINT/SIGTERM handling: a callback is never cut in half (a sample is
@@ -374,6 +374,18 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         return 0
     finally:
         if node is not None:
+            # Nothing is taken in any more: say so to the graph at once, so that peers
+            # stop sending (the controller's watchdog sends no command to a plant gone).
+            # The events executor holds the handles (measured: the subscription stays in
+            # the graph until the process exits) until it is shut down and dropped.
+            if spinner is not None and hasattr(spinner, 'shutdown'):
+                try:
+                    spinner.shutdown()
+                except Exception:
+                    pass
+            spinner = None
+            for sub in list(node.subscriptions):
+                node.destroy_subscription(sub)
             if rclpy.ok():
                 # Finished or stopped by a signal alike: reliable delivery may still be
                 # repairing samples a starved reader (the recorder on a loaded machine) has
@@ -386,61 +398,129 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         rclpy.try_shutdown()
 
 
+class EventLog:
+    """A node's /diagnostics events, stamped in order (never before the previous one)."""
+
+    def __init__(self, node: Node, publisher: Any) -> None:
+        self.node, self._pub = node, publisher
+        self.last_ns = 0
+
+    def report(self, stamp_ns: int, level: int, message: str, values: dict) -> None:
+        self.last_ns = max(int(stamp_ns), self.last_ns)
+        self._pub.publish(contract.diagnostic(self.last_ns, self.node.get_name(), level, message, values))
+
+
+class Signer:
+    """Encodes the JointStates a node publishes, signed with the run's key if there is one."""
+
+    def __init__(self, key: bytes | None) -> None:
+        self.key = key
+
+    def joint_state(self, topic: str, stamp_ns: int, names: Sequence[str], **fields: Sequence[float]) -> bytes:
+        raw = encode_joint_state(stamp_ns, names, **fields)
+        return raw if self.key is None else trust.sign(self.key, topic, raw)
+
+
+def run_key() -> bytes | None:
+    """The run's key (trust.KEY_ENV), or None; a malformed one is a one-line start-up error."""
+    try:
+        return trust.load_key()
+    except trust.RunKeyError as exc:
+        raise ParameterError(str(exc)) from None
+
+
 class InputGuard:
-    """Counts rejected input by kind; logs the first of each kind once; reports on /diagnostics.
+    """Checks a control-path input; counts rejections by kind, logs the first of each kind
+    once and reports on /diagnostics.
 
     A report goes out on the first rejection of each kind and then every 100th, so a
-    flood of bad messages cannot flood the log or the bag.
+    flood of bad messages cannot flood the log or the bag. Reports are stamped with the
+    node's own time, never with the refused message's stamp.
     """
 
-    def __init__(self, node: Node, what: str, diagnostics: Any) -> None:
-        self.node, self.what, self._pub = node, what, diagnostics
+    def __init__(self, node: Node, what: str, topic: str, events: EventLog,
+                 key: bytes | None = None) -> None:
+        self.node, self.what, self.topic, self.events, self.key = node, what, topic, events, key
         self.counts: dict[str, int] = {}
 
     @property
     def total(self) -> int:
         return sum(self.counts.values())
 
-    def decode(self, raw: bytes, stamp_ns: int) -> JointStateData | None:
-        """A received JointState's bytes decoded, or None after counting them as malformed."""
-        try:
-            return decode_joint_state(raw)
-        except CdrError as exc:
-            self.reject('malformed', str(exc), stamp_ns)
-            return None
-
     def read(self, raw: bytes, names: Sequence[str], fields: Sequence[str], *, report_ns: int,
-             after_ns: int | None = None) -> tuple[int, list[tuple[float, ...]]] | None:
+             after_ns: int | None = None, until_ns: int | None = None
+             ) -> tuple[int, list[tuple[float, ...]]] | None:
         """The stamp and ``fields`` (each in contract order) of a received JointState.
 
-        None after counting why it was refused: bytes that do not decode (reported at
-        ``report_ns``), wrong names or lengths, non-finite values, or a stamp not after
-        ``after_ns``.
+        None after counting why it was refused: not signed with the run's key (when the
+        node has one), bytes that do not decode, wrong names or lengths, non-finite
+        values, a stamp not after ``after_ns`` or after ``until_ns``. ``report_ns`` is the
+        node's time, for the report.
         """
-        msg = self.decode(raw, report_ns)
-        if msg is None:
+        if self.key is not None and not trust.verify(self.key, self.topic, raw):
+            self.reject('unauthenticated', 'not signed with this run\'s key', report_ns)
+            return None
+        try:
+            msg = decode_joint_state(raw)
+        except CdrError as exc:
+            self.reject('malformed', str(exc), report_ns)
             return None
         ns = msg.stamp_ns
         try:
             values = [contract.fields(msg, names, f) for f in fields]
         except contract.ContractError as exc:
-            self.reject(exc.kind, str(exc), ns)
+            self.reject(exc.kind, str(exc), report_ns)
             return None
         if after_ns is not None and ns <= after_ns:
-            self.reject('stamp', f'stamp {ns} ns is not after {after_ns} ns', ns)
+            self.reject('stamp', f'stamp {ns} ns is not after {after_ns} ns', report_ns)
+            return None
+        if until_ns is not None and ns > until_ns:
+            self.reject('future', f'stamp {ns} ns is past {until_ns} ns, the latest this node '
+                        'can expect', report_ns)
             return None
         return ns, values
 
-    def reject(self, kind: str, detail: str, stamp_ns: int) -> None:
+    def reject(self, kind: str, detail: str, report_ns: int) -> None:
         n = self.counts.get(kind, 0) + 1
         self.counts[kind] = n
         if n == 1:
             self.node.get_logger().warning(f'{self.what} rejected ({kind}): {detail}; '
                                            'further ones are counted, not logged')
         if n == 1 or n % 100 == 0:
-            self._pub.publish(contract.diagnostic(
-                stamp_ns, self.node.get_name(), 1, f'{self.what} rejected: {kind}',
-                {f'rejected_{k}': v for k, v in self.counts.items()}))
+            self.events.report(report_ns, 1, f'{self.what} rejected: {kind}',
+                               {f'rejected_{k}': v for k, v in self.counts.items()})
+
+
+class PlausibleClock:
+    """A node's /clock without the jumps no plant makes.
+
+    /clock carries no tag (a Clock has no header), and the plant steps one period at a
+    time: a value more than contract.STAMP_LEAD periods past the last plausible one is
+    ignored. Sim time starts at 0.
+    """
+
+    def __init__(self, period_ns: int) -> None:
+        self.ns = 0
+        self._lead = contract.STAMP_LEAD * period_ns
+
+    def update(self, now_ns: int) -> bool:
+        """Take ``now_ns`` (the node clock's time) if plausible; whether it was."""
+        if now_ns > self.ns + self._lead:
+            return False
+        self.ns = max(self.ns, now_ns)
+        return True
+
+
+def stamp_horizon(last_ns: int | None, clock_ns: int, period_ns: int) -> int:
+    """The latest input stamp a node downstream of the plant can expect now.
+
+    Samples are stamped k·T and come one a period: none can be more than
+    contract.STAMP_LEAD periods past the newest sim time the node knows (its /clock in
+    lockstep, its last accepted input). Realtime nodes have no /clock; for them the
+    newest is the last accepted stamp advanced by the wall time since (``clock_ns``).
+    """
+    known = max(clock_ns, -1 if last_ns is None else last_ns)
+    return max(known, 0) + contract.STAMP_LEAD * period_ns
 
 
 class TsmNode(Node):

@@ -23,9 +23,9 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import encode_clock, encode_joint_state
+from tsm_msgs_py.cdr import encode_clock
 from tsm_msgs_py.node_support import (
-    InputGuard, ParameterGroup, ReadyGate, TsmNode, declare_peers, main_for)
+    EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode, declare_peers, main_for, run_key)
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
 from tsm_plant.run_params import PlantRunParams
 
@@ -60,7 +60,11 @@ class PlantNode(TsmNode):
         self.command = 0.0
         self.command_ns = -1
         self.late = self.faults = 0
-        self.guard = InputGuard(self, 'command', self.pubs[c.DIAGNOSTICS])
+        key = run_key()
+        self.signer = Signer(key)
+        self.events = EventLog(self, self.pubs[c.DIAGNOSTICS])
+        self.guard = InputGuard(self, 'command', c.COMMAND, self.events, key)
+        self.published_ns = -1     # stamp of the newest sample published
         self.latencies: list[float] = []
         self.sent_at = 0.0
         self.t0 = 0.0
@@ -88,12 +92,14 @@ class PlantNode(TsmNode):
         if self.lockstep:
             self.pubs[c.CLOCK].publish(encode_clock(ns))
         m, tr = self.plant.measure(), self.plant.truth()
-        self.pubs[c.ENCODERS].publish(encode_joint_state(ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
-        self.pubs[c.LOADCELLS].publish(encode_joint_state(ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
-        self.pubs[c.TRUTH].publish(encode_joint_state(
-            ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
+        enc = self.signer.joint_state
+        self.published_ns = ns     # before the sends: a command may come back at once
+        self.pubs[c.ENCODERS].publish(enc(c.ENCODERS, ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
+        self.pubs[c.LOADCELLS].publish(enc(c.LOADCELLS, ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
+        self.pubs[c.TRUTH].publish(enc(
+            c.TRUTH, ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
             effort=(tr.distal_torque, tr.applied_torque)))
-        self.pubs[c.PLANT_STATE].publish(encode_joint_state(ns, c.PLANT_STATE_NAMES, position=(
+        self.pubs[c.PLANT_STATE].publish(enc(c.PLANT_STATE, ns, c.PLANT_STATE_NAMES, position=(
             tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
             self.plant.saturations, self.faults, self.late, self.guard.total,
             self.latencies[-1] if self.latencies else 0.0)))
@@ -124,15 +130,19 @@ class PlantNode(TsmNode):
         return ns - self.recorder_ns > c.RECORDER_LEAD * self.period_ns
 
     def on_recorder_progress(self, msg) -> None:
-        self.recorder_ns = max(self.recorder_ns or -1, c.stamp_to_ns(msg.clock))
+        # Unsigned (a Clock has no header): no recorder holds a sample not yet published.
+        self.recorder_ns = max(self.recorder_ns or -1, min(c.stamp_to_ns(msg.clock), self.published_ns))
         if self.held and not self.too_far_ahead():
             self.held = False
             self.publish_sample()
 
     # -- commands ---------------------------------------------------------------------
     def on_command(self, raw: bytes) -> None:
-        got = self.guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=self.waiting_ns or 0,
-                              after_ns=None if self.lockstep else self.command_ns)
+        # Realtime: a command answers a sample this plant published, newer than the last
+        # one taken, so its age on the plant's own schedule is never negative.
+        got = self.guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=max(self.published_ns, 0),
+                              after_ns=None if self.lockstep else self.command_ns,
+                              until_ns=None if self.lockstep else self.published_ns)
         if got is None:
             return
         ns, ((u,),) = got
@@ -142,7 +152,8 @@ class PlantNode(TsmNode):
             self.command, self.command_ns = u, ns
             return
         if ns != self.waiting_ns:
-            self.guard.reject('stamp', f'stamp {ns} ns is not the awaited {self.waiting_ns} ns', ns)
+            self.guard.reject('stamp', f'stamp {ns} ns is not the awaited {self.waiting_ns} ns',
+                              max(self.published_ns, 0))
             return
         self.waiting_ns = None
         self.advance(u)
@@ -150,8 +161,7 @@ class PlantNode(TsmNode):
     def fault(self, stamp_ns: int, message: str, **values) -> None:
         self.faults += 1
         self.get_logger().warning(message, throttle_duration_sec=5.0)
-        self.pubs[c.DIAGNOSTICS].publish(c.diagnostic(
-            stamp_ns, self.get_name(), 2, message, {'faults': self.faults, **values}))
+        self.events.report(stamp_ns, 2, message, {'faults': self.faults, **values})
 
     def check_timeout(self) -> None:
         if self.done or self.waiting_ns is None:

@@ -28,6 +28,7 @@ from typing import IO
 import yaml
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py import trust
 from tsm_msgs_py.contract import PARENT_ENV
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.analysis import mse
@@ -268,7 +269,7 @@ STOP = _Stop()
 
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
-              grace: float = 3.0) -> RunResult:
+              grace: float = 3.0, signed: bool = True) -> RunResult:
     """Run the node graph once; raises :class:`RunFailed` naming the node that failed."""
     bag = bag.resolve()
     if bag.exists():
@@ -285,7 +286,13 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         scenario, mode=mode, duration=duration, bag=bag, extra=extra), Dumper=_NoAliases,
         sort_keys=False))
     STOP.stopping = True      # a signal while the processes start is acted on once they have
-    graph = Graph(params_file, work, child_env(domain.id, work / 'ros-logs'), keep_fds=(domain.fd,))
+    env = child_env(domain.id, work / 'ros-logs')
+    # The run's key: its nodes act only on each other's messages (tsm_msgs_py.trust).
+    # One given in the environment is used (a signing rig driver shares it); else a new one.
+    env.pop(trust.KEY_ENV, None)
+    if signed:
+        env[trust.KEY_ENV] = os.environ.get(trust.KEY_ENV) or trust.new_key()
+    graph = Graph(params_file, work, env, keep_fds=(domain.fd,))
     STOP.stopping = False
     bar = _Progress(enabled=progress, duration=duration)
     t_start = time.monotonic()
@@ -411,6 +418,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
     p.add_argument('--json', action='store_true', help='print one JSON object per run')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    p.add_argument('--unsigned', action='store_true',
+                   help='no run key: the nodes act on any well-formed message in their stamp '
+                        'window (for a rig driver that does not sign; README "Trust model")')
     p.add_argument('--grace', type=float, default=3.0,
                    help='seconds the graph keeps running after a node dies, so the bag records '
                         'how the others reacted (default 3)')
@@ -430,6 +440,10 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
         raise CliError(f'--domain-id must be between 0 and {DOMAIN_ID_MAX} (got {args.domain_id})')
     if not math.isfinite(args.grace) or args.grace < 0:
         raise CliError(f'--grace must be a finite number of seconds >= 0 (got {args.grace})')
+    try:
+        trust.load_key()
+    except trust.RunKeyError as exc:
+        raise CliError(str(exc)) from None
     base = load(args.scenario, overrides=args.params)
     first = base.plant.seed if args.seed is None else args.seed
     if first + args.trials - 1 > SEED_MAX:
@@ -479,7 +493,7 @@ def main(argv: list[str] | None = None) -> int:
             scenario = base.with_seed(first + trial)
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
-                               grace=args.grace)
+                               grace=args.grace, signed=not args.unsigned)
             print_result(result, scenario, as_json=args.json)
         return 0
     except (CliError, ScenarioError, ParameterError, BagError) as exc:

@@ -16,9 +16,10 @@ from pathlib import Path
 from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py import trust
 from tsm_msgs_py.cdr import stamp_ns
 from tsm_msgs_py.node_support import (
-    ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for)
+    ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for, run_key)
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter
 
@@ -54,6 +55,7 @@ class RecorderNode(TsmNode):
             custom = None
         if not isinstance(custom, dict):
             raise ParameterError('parameter metadata is invalid: must be a JSON object')
+        self.key = run_key()
         self.writer = BagWriter(path, custom={
             str(k): v if isinstance(v, str) else json.dumps(v) for k, v in custom.items()})
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -79,16 +81,31 @@ class RecorderNode(TsmNode):
             self.gate.subscriptions[topic.name] = sub
         self.closed = False
         self.last_message = 0.0
+        self.foreign = 0      # refused: not signed with this run's key, or past its last sample
 
     def _writer_for(self, topic: str, conn):
         write, counts, expected = self.writer.write, self.counts, self.params.expected_samples
         final, reached = self.params.final_stamp_ns, self.reached
         sample_topic = topic in self.expected_topics
+        # A run with a key records only its own graph's JointStates (see tsm_msgs_py.trust).
+        key = self.key if c.NAMES.get(topic) and topic in {t.name for t in c.TOPICS
+                                                            if t.type == c.JOINT_STATE} else None
+        verify = trust.verify
 
         def on_message(raw: bytes) -> None:
             if self.closed:
                 return
+            if key is not None and not verify(key, topic, raw):
+                self.foreign += 1
+                if self.foreign == 1:
+                    self.get_logger().warning(f'refused a message on {topic} not signed with this '
+                                              "run's key; further ones are counted")
+                return
             stamp = stamp_ns(raw)
+            if final and stamp > final and sample_topic:
+                # Stamped past the run's last sample: not from this run's loop.
+                self.foreign += 1
+                return
             write(conn, stamp, raw)
             counts[topic] += 1
             self.last_message = time.monotonic()
@@ -120,6 +137,9 @@ class RecorderNode(TsmNode):
         if not self.closed:
             self.closed = True
             self.writer.close()
+            if self.foreign:
+                print(f'refused {self.foreign} messages: not signed with this run\'s key, or '
+                      'stamped past its last sample', flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

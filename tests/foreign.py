@@ -1,0 +1,95 @@
+"""A foreign publisher on a run's loop topics (a test helper): well-formed messages that
+would drive the joint if a node believed them.
+
+    python foreign.py MODE SECONDS   (ROS_DOMAIN_ID etc. from the environment)
+
+MODE ``echo``: for every encoder sample it hears, a command of 0.777 N·m, an estimate
+and an encoder reading with that sample's stamp (the stamps a node expects).
+MODE ``future``: every 10 ms, one message stamped 900 s and up on /tsm/command,
+/tsm/encoders, /tsm/estimate, /tsm/reference and /tsm/truth, and /clock and
+/tsm/recorder/progress at that time (Clocks are never signed).
+With TSM_FOREIGN_KEY set, messages are signed with it (an own node gone wrong);
+without, unsigned (any other process). Runs SECONDS after the run starts, then prints
+the number of messages sent.
+"""
+
+import os
+import sys
+import time
+
+import rclpy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from tsm_msgs_py import contract as c, trust
+from tsm_msgs_py.cdr import encode_joint_state
+
+TOPICS = (c.COMMAND, c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.TRUTH)
+
+
+def main() -> int:
+    mode, seconds = sys.argv[1], float(sys.argv[2])
+    key = bytes.fromhex(os.environ['TSM_FOREIGN_KEY']) if os.environ.get('TSM_FOREIGN_KEY') else None
+    rclpy.init()
+    node = rclpy.create_node('tsm_foreign')
+    qos = c.qos_profile()
+    pubs = {t: node.create_publisher(JointState, t, qos) for t in TOPICS}
+    clocks = {t: node.create_publisher(Clock, t, qos) for t in (c.CLOCK, c.RECORDER_PROGRESS)}
+    sent = 0
+
+    def send(topic: str, ns: int, **fields) -> None:
+        nonlocal sent
+        raw = encode_joint_state(ns, c.NAMES[topic], **fields)
+        pubs[topic].publish(raw if key is None else trust.sign(key, topic, raw))
+        sent += 1
+
+    def values(topic: str, v: float) -> dict:
+        n = len(c.NAMES[topic])
+        return {'position': [v] * n, 'velocity': [v] * n, 'effort': [v] * n}
+
+    def on_encoders(raw: bytes) -> None:
+        from tsm_msgs_py.cdr import stamp_ns
+        ns = stamp_ns(raw)
+        send(c.COMMAND, ns, effort=[0.777])
+        send(c.ESTIMATE, ns, **values(c.ESTIMATE, 0.3))
+        send(c.ENCODERS, ns, position=[0.5, 0.5])
+
+    if mode == 'echo':
+        node.create_subscription(JointState, c.ENCODERS, on_encoders, qos, raw=True)
+    started = []
+    node.create_subscription(Clock, c.CLOCK, started.append, qos)
+    deadline = time.monotonic() + 120
+    # Start once the loop runs: lockstep has /clock, realtime only samples.
+    node.create_subscription(JointState, c.LOADCELLS, lambda m: started.append(m), qos, raw=True)
+    # Every node that reads a topic (and the recorder) must hear us, or the test says nothing.
+    readers = {t: c.subscribers_of(t, c.ROLES) for t in TOPICS}
+    while not started or any(pubs[t].get_subscription_count() < n for t, n in readers.items()):
+        if time.monotonic() > deadline:
+            counts = {t: p.get_subscription_count() for t, p in pubs.items()}
+            print(f'the run never started, or not every reader matched: {counts}', file=sys.stderr)
+            return 3
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end = time.monotonic() + seconds
+    k = 0
+    while time.monotonic() < end:
+        if mode == 'future':
+            ns = 900 * 10**9 + k * 10_000_000
+            send(c.COMMAND, ns, effort=[0.5])
+            for topic in TOPICS[1:]:
+                send(topic, ns, **values(topic, 0.5))
+            for pub in clocks.values():
+                pub.publish(c.clock(ns))
+                sent += 1
+            k += 1
+            time.sleep(0.01)     # about the sample rate: a node gone wrong, not a flood
+            rclpy.spin_once(node, timeout_sec=0)
+        else:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    print(sent, flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,171 @@
+"""The trust model: the loop acts only on its own graph's messages, at stamps it can expect.
+
+Unit tests of the tag (tsm_msgs_py.trust), then runs with a foreign publisher on the
+loop's topics (tests/foreign.py), lockstep and realtime, signed and unsigned.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from graph_helpers import BIN, reap
+from tsm_msgs_py import contract as c, trust
+from tsm_msgs_py.cdr import decode_joint_state, encode_joint_state
+from tsm_tools.bag import read_series
+from tsm_tools.launch import Domain, run_graph
+from tsm_tools.scenarios import load
+
+HERE = Path(__file__).parent
+KEY = bytes(range(32))
+
+
+def test_a_signed_message_is_an_ordinary_joint_state():
+    raw = encode_joint_state(123_000_000, c.ESTIMATE_NAMES, position=(1.0, 2.0),
+                             velocity=(3.0, 4.0), effort=(5.0, 6.0))
+    signed = trust.sign(KEY, c.ESTIMATE, raw)
+    assert trust.verify(KEY, c.ESTIMATE, signed)
+    assert trust.unsigned(signed) == raw
+    ours = decode_joint_state(signed)
+    assert len(ours.frame_id) == trust.TAG_LEN
+    assert ours._replace(frame_id='') == decode_joint_state(raw)
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    msg = deserialize_message(signed, JointState)
+    assert msg.header.frame_id == ours.frame_id and list(msg.velocity) == [3.0, 4.0]
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    assert list(ts.deserialize_cdr(signed, c.JOINT_STATE).effort) == [5.0, 6.0]
+
+
+def test_a_tag_is_bound_to_key_topic_and_every_byte():
+    raw = encode_joint_state(10_000_000, c.COMMAND_NAMES, effort=(0.25,))
+    signed = trust.sign(KEY, c.COMMAND, raw)
+    assert not trust.verify(bytes(32), c.COMMAND, signed)
+    assert not trust.verify(KEY, c.ESTIMATE, signed)
+    assert not trust.verify(KEY, c.COMMAND, raw)
+    for i in range(len(signed)):
+        damaged = bytearray(signed)
+        damaged[i] ^= 0x01
+        assert not trust.verify(KEY, c.COMMAND, bytes(damaged)), i
+
+
+def test_a_malformed_run_key_is_refused_in_one_line():
+    with pytest.raises(trust.RunKeyError, match='64 hex digits'):
+        trust.load_key({trust.KEY_ENV: 'abc'})
+    assert trust.load_key({}) is None
+    assert trust.load_key({trust.KEY_ENV: KEY.hex()}) == KEY
+
+
+def test_launch_refuses_a_malformed_key_before_starting(tmp_path):
+    r = subprocess.run([str(BIN / 'tsm-launch'), '--scenario', 'experiment'], cwd=tmp_path,
+                       capture_output=True, text=True, env=dict(os.environ, **{trust.KEY_ENV: 'zz'}))
+    assert r.returncode == 2 and r.stderr.count('\n') == 1 and '64 hex digits' in r.stderr
+
+
+# -- a foreign publisher on the run's domain ------------------------------------------------
+
+SEED, DURATION = 5, 40.0
+
+
+@pytest.fixture(scope='module')
+def clean(tmp_path_factory):
+    return run_graph(load('experiment').with_seed(SEED), duration=DURATION, mode='lockstep',
+                     bag=tmp_path_factory.mktemp('clean') / 'bag', progress=False)
+
+
+def attacked_run(tmp_path: Path, mode: str, *, signed_by: str | None, args: tuple = (),
+                 run_mode: str = 'lockstep', duration: float = DURATION, seconds: float = 2.0):
+    """A run with tests/foreign.py on its domain. ``signed_by``: None (unsigned), 'run'
+    (the foreign process has the run's key), or the launcher runs ``--unsigned``."""
+    domain = Domain()
+    domain_id = domain.id
+    domain.release()
+    base = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                ROS_LOG_DIR=str(tmp_path / 'log'))
+    base.pop(trust.KEY_ENV, None)
+    key = trust.new_key()
+    launch_env = dict(base, **{trust.KEY_ENV: key})
+    foreign_env = dict(base, TSM_FOREIGN_KEY=key if signed_by == 'run' else '')
+    bag = tmp_path / 'attacked'
+    foreign = subprocess.Popen([sys.executable, str(HERE / 'foreign.py'), mode, str(seconds)],
+                               env=foreign_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, cwd=tmp_path)
+    launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', str(SEED),
+                               '--duration', str(duration), '--bag', str(bag), '--mode', run_mode,
+                               '--domain-id', str(domain_id), '--no-progress', '--json', *args],
+                              env=launch_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, cwd=tmp_path)
+    try:
+        f_out, f_err = foreign.communicate(timeout=180)
+        out, err = launch.communicate(timeout=300)
+    finally:
+        reap(launch)
+        if foreign.poll() is None:
+            foreign.kill()
+            foreign.wait()
+    assert foreign.returncode == 0, f_err
+    assert int(f_out.strip()) > 100, 'the foreign publisher sent too little to test anything'
+    assert launch.returncode == 0, err
+    return json.loads(out.strip().splitlines()[-1]), bag
+
+
+def rejected(bag: Path) -> dict[str, dict[str, int]]:
+    from test_safety import diagnostics
+    last: dict[str, dict[str, int]] = {}
+    for _, name, _, message, values in diagnostics(bag):
+        if 'rejected' in message:
+            last[name] = {k: int(v) for k, v in values.items()}
+    return last
+
+
+@pytest.mark.parametrize('mode,signed_by,args', [
+    ('echo', None, ()),            # a stray process answering every sample
+    ('future', None, ()),          # future stamps, unsigned
+    ('future', 'run', ()),         # future stamps with the run's key (an own node gone wrong)
+    ('future', None, ('--unsigned',)),   # no key at all: the stamp windows alone
+], ids=['echo-unsigned', 'future-unsigned', 'future-signed', 'future-unsigned-run'])
+def test_foreign_messages_in_lockstep_change_nothing(tmp_path, clean, mode, signed_by, args):
+    dirty, bag = attacked_run(tmp_path, mode, signed_by=signed_by, args=args)
+    # Never applied, never stalled: bit for bit the clean run, every sample there.
+    assert dirty['mse_encoder'] == clean.mse_encoder and dirty['mse_truth'] == clean.mse_truth
+    assert dirty['samples'] == clean.samples
+    np.testing.assert_array_equal(read_series(clean.bag, [c.COMMAND])[c.COMMAND].effort,
+                                  read_series(bag, [c.COMMAND])[c.COMMAND].effort)
+    for topic in (c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.TRUTH):
+        a, b = read_series(clean.bag, [topic])[topic], read_series(bag, [topic])[topic]
+        np.testing.assert_array_equal(a.stamps, b.stamps)
+        np.testing.assert_array_equal(a.position, b.position)
+    counts = rejected(bag)
+    kind = 'rejected_unauthenticated' if not args and signed_by is None else 'rejected_future'
+    for node in ('tsm_plant', 'tsm_estimator', 'tsm_controller'):
+        if node == 'tsm_plant' and kind == 'rejected_future':
+            kind_here = 'rejected_stamp'          # lockstep: not the awaited stamp
+        else:
+            kind_here = kind
+        assert counts.get(node, {}).get(kind_here, 0) >= 1, (node, counts)
+
+
+@pytest.mark.parametrize('signed_by,args', [(None, ()), ('run', ()), (None, ('--unsigned',))],
+                         ids=['unsigned', 'signed', 'unsigned-run'])
+def test_future_stamped_messages_in_realtime_are_never_applied(tmp_path, signed_by, args):
+    dirty, bag = attacked_run(tmp_path, 'future', signed_by=signed_by, args=args,
+                              run_mode='realtime', duration=6.0, seconds=4.0)
+    truth = read_series(bag, [c.TRUTH])[c.TRUTH]
+    applied = truth.column('effort', 'actuator')
+    assert not np.any(applied == 0.5), 'a foreign torque was applied'
+    assert dirty['samples'] == 600 and dirty['mse_encoder'] < 2.2e-4, (dirty, rejected(bag))
+    state = read_series(bag, [c.PLANT_STATE])[c.PLANT_STATE]
+    # The plant kept taking the real commands: almost none late, none rejected as stale.
+    assert int(state.column('position', 'late_commands')[-1]) < 30
+    counts = rejected(bag)
+    want = 'rejected_future' if signed_by == 'run' or args else 'rejected_unauthenticated'
+    for node in ('tsm_plant', 'tsm_estimator', 'tsm_controller'):
+        assert counts.get(node, {}).get(want, 0) >= 1, (node, counts)
+    assert 'rejected_stamp' not in counts.get('tsm_plant', {}), counts

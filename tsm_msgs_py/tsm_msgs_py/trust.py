@@ -1,0 +1,83 @@
+"""Who may drive the loop: a per-run key, and a tag in every JointState the graph publishes.
+
+rclpy 7.1's message info carries no publisher GID, so a subscriber cannot tell which
+writer sent a message; and DDS Security is not in the PyPI build of Fast DDS. A node
+that knows the run's key (``TSM_RUN_KEY``, 64 hex digits, set by tsm-launch for each
+run and never written to a file or a bag) therefore signs what it publishes and acts
+only on messages signed with that key.
+
+The tag is HMAC-SHA256 over the topic name and the message bytes with an empty
+``header.frame_id``, base64url without padding (43 characters), carried in
+``header.frame_id``. A message stays an ordinary ``sensor_msgs/JointState``: any ROS 2
+tool reads it. 43 characters keep every later field at the alignment it has with an
+empty frame_id, so signing and checking splice bytes instead of re-encoding.
+
+Without a key (nodes started by hand, a rig driver that does not sign) nothing is
+signed or checked.
+"""
+
+from __future__ import annotations
+
+import base64
+import hmac
+import os
+import struct
+
+KEY_ENV = 'TSM_RUN_KEY'
+TAG_LEN = 43
+_EMPTY_FRAME = struct.pack('<I', 1) + b'\x00' * 4   # length 1 (the NUL), NUL, 3 bytes pad
+_TAG_FRAME = struct.pack('<I', TAG_LEN + 1)
+_HEAD = 12                                          # encapsulation + stamp
+_BODY = _HEAD + len(_EMPTY_FRAME)                    # where an unsigned message's names start
+_SIGNED_BODY = _HEAD + 4 + TAG_LEN + 1
+
+
+class RunKeyError(ValueError):
+    """A run key that is not 64 hex digits."""
+
+
+def new_key() -> str:
+    """A fresh run key (256 bits, hex)."""
+    return os.urandom(32).hex()
+
+
+def load_key(environ: dict | None = None) -> bytes | None:
+    """The run key from the environment, or None when the run is unsigned."""
+    text = (os.environ if environ is None else environ).get(KEY_ENV, '')
+    if not text:
+        return None
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b''
+    if len(key) != 32:
+        raise RunKeyError(f'{KEY_ENV} must be 64 hex digits (a 256-bit key)')
+    return key
+
+
+def _tag(key: bytes, topic: bytes, unsigned: bytes) -> bytes:
+    return base64.urlsafe_b64encode(hmac.digest(key, topic + unsigned, 'sha256'))[:TAG_LEN]
+
+
+def sign(key: bytes, topic: str, unsigned: bytes) -> bytes:
+    """``unsigned`` (a JointState with an empty frame_id, as cdr.encode_joint_state makes
+    it) with its tag in frame_id."""
+    if unsigned[_HEAD:_BODY] != _EMPTY_FRAME:
+        raise ValueError('only a JointState with an empty frame_id can be signed')
+    return (unsigned[:_HEAD] + _TAG_FRAME + _tag(key, topic.encode(), unsigned) + b'\x00'
+            + unsigned[_BODY:])
+
+
+def verify(key: bytes, topic: str, raw: bytes) -> bool:
+    """Whether ``raw`` carries a valid tag of ``key`` for ``topic``."""
+    if len(raw) < _SIGNED_BODY or raw[_HEAD:_HEAD + 4] != _TAG_FRAME or raw[_SIGNED_BODY - 1]:
+        return False
+    unsigned = raw[:_HEAD] + _EMPTY_FRAME + raw[_SIGNED_BODY:]
+    return hmac.compare_digest(_tag(key, topic.encode(), unsigned), raw[_HEAD + 4:_HEAD + 4 + TAG_LEN])
+
+
+def unsigned(raw: bytes) -> bytes:
+    """The message as it was before signing (for comparing runs signed with other keys)."""
+    if len(raw) >= _SIGNED_BODY and raw[_HEAD:_HEAD + 4] == _TAG_FRAME:
+        return raw[:_HEAD] + _EMPTY_FRAME + raw[_SIGNED_BODY:]
+    return raw
