@@ -169,3 +169,22 @@ def test_future_stamped_messages_in_realtime_are_never_applied(tmp_path, signed_
     for node in ('tsm_plant', 'tsm_estimator', 'tsm_controller'):
         assert counts.get(node, {}).get(want, 0) >= 1, (node, counts)
     assert 'rejected_stamp' not in counts.get('tsm_plant', {}), counts
+
+
+def test_plausible_clock_ignores_jumps_no_plant_makes():
+    from tsm_msgs_py.node_support import PlausibleClock
+    clock = PlausibleClock(10_000_000)
+    assert clock.update(10_000_000) and clock.ns == 10_000_000
+    assert not clock.update(900 * 10**9) and clock.ns == 10_000_000     # foreign
+    assert clock.update(20_000_000) and clock.ns == 20_000_000          # the plant goes on
+    assert clock.update(15_000_000) and clock.ns == 20_000_000          # never backwards
+    lead = c.STAMP_LEAD * 10_000_000
+    assert clock.update(20_000_000 + lead) and not clock.update(20_000_000 + 2 * lead + 1)
+
+
+def test_stamp_horizon_is_the_lead_past_the_newest_known_time():
+    from tsm_msgs_py.node_support import stamp_horizon
+    lead = c.STAMP_LEAD * 10_000_000
+    assert stamp_horizon(None, 0, 10_000_000) == lead                   # sim time starts at 0
+    assert stamp_horizon(5 * 10**9, 0, 10_000_000) == 5 * 10**9 + lead
+    assert stamp_horizon(5 * 10**9, 7 * 10**9, 10_000_000) == 7 * 10**9 + lead

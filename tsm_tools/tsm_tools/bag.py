@@ -123,7 +123,12 @@ def decode_parts(topic: str, parts: list) -> 'Series':
         raise BagError(f'{topic}: no message has the contract layout {list(want or [])}')
     names, names_end, fields = joint_state_layout(first)
     size = len(first)
-    head = np.frombuffer(first[12:names_end], dtype=np.uint8)
+    # The layout is the frame_id's length and the names; the frame_id itself may differ
+    # from message to message (signed runs carry a tag there: tsm_msgs_py.trust).
+    (flen,) = _U32.unpack_from(first, 12)
+    names_start = 16 + flen + (-(12 + flen) % 4)
+    layout = np.r_[12:16, names_start:names_end]
+    head = np.frombuffer(first, dtype=np.uint8)[layout]
     stamps, cols, dropped = [], [[], [], []], 0
     for part in parts:
         ok = part.length == size
@@ -132,7 +137,7 @@ def decode_parts(topic: str, parts: list) -> 'Series':
         if not sub.start.size:
             continue
         block = _block(sub, size)
-        same = np.all(block[:, 12:names_end] == head[None, :], axis=1)
+        same = np.all(block[:, layout] == head[None, :], axis=1)
         dropped += int((~same).sum())
         block = block[same]
         sec = block[:, 4:8].copy().view('<i4').astype(np.int64).ravel()
