@@ -300,12 +300,11 @@ def test_recover_a_file_cut_short_keeps_every_chunk_before_the_cut(intact, tmp_p
     assert 'cut short' in out
 
 
-def _rewrite(bag: Path, *, retype: str | None = None, garble: str | None = None) -> None:
-    """A bag with one topic stored as another type, or with undecodable messages."""
+def _rewrite(writer, *, retype: str | None = None, garble: str | None = None) -> None:
+    """The reference bag into ``writer``; one topic stored as another type, or undecodable."""
     from rosbags.typesys import Stores, get_typestore
     s = scan_bag(REF)
     ts = get_typestore(Stores.ROS2_JAZZY)
-    writer = BagWriter(bag)
     writer.open()
     for cid, ch in sorted(s.channels.items()):
         typ = 'std_msgs/msg/String' if ch.topic == retype else ch.schema_name
@@ -319,7 +318,7 @@ def _rewrite(bag: Path, *, retype: str | None = None, garble: str | None = None)
 
 def test_a_topic_stored_as_another_type_is_one_line_everywhere(tmp_path):
     bag = tmp_path / 'retyped'
-    _rewrite(bag, retype=c.ENCODERS)
+    _rewrite(BagWriter(bag), retype=c.ENCODERS)
     tools = {**TOOLS, 'tsm-bag-recover': lambda b: recover_cli.main([str(b), '--out', str(tmp_path / 'r')])}
     for prog, tool in tools.items():
         code, _, err = run(tool, bag)
@@ -330,7 +329,7 @@ def test_a_topic_stored_as_another_type_is_one_line_everywhere(tmp_path):
 
 def test_undecodable_messages_are_one_line(tmp_path):
     bag = tmp_path / 'garbled'
-    _rewrite(bag, garble=c.ENCODERS)
+    _rewrite(BagWriter(bag), garble=c.ENCODERS)
     code, _, err = run(TOOLS['tsm-analyze'], bag)
     assert code == 2 and len(err.strip().splitlines()) == 1 and 'contract layout' in err, err
 
@@ -351,15 +350,8 @@ def test_metadata_that_is_not_a_mapping_is_one_line(intact, tmp_path, text):
 
 def test_bags_without_crcs_are_read_and_said_unverified(tmp_path):
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
     bag = tmp_path / 'old'
-    s = scan_bag(REF)
-    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:    # rosbags: CRC 0
-        for cid, ch in sorted(s.channels.items()):
-            conn = w.add_connection(ch.topic, ch.schema_name, typestore=get_typestore(Stores.ROS2_JAZZY))
-            for p in s.parts[cid]:
-                for i in range(p.log_time.size):
-                    w.write(conn, int(p.log_time[i]), message_bytes(p, i))
+    _rewrite(Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP))     # rosbags' own: CRC 0
     old = scan_bag(bag)
     assert old.unverified == old.chunks > 0 and not old.data_crc
     code, out, _ = run(TOOLS['tsm-bag-info'], bag)

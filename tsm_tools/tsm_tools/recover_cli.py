@@ -106,9 +106,9 @@ def recover(bag: Path, out: Path) -> Recovery:
             s = scan(path, resync=True)
         except McapFormatError as exc:
             raise BagError(f'{path}: {exc}') from None
+        _notes(path, s, rec)
         _check_summary_channels(path, s, rec)
         check_types(s, path)
-        _notes(path, s, rec)
         for cid, ch in s.channels.items():
             types[ch.topic] = ch.schema_name
             for part in s.parts.get(cid, []):
