@@ -90,3 +90,34 @@ def run_until(bag: Path, cwd: Path, *args: str, size: int,
     finally:
         reap(proc)
     return proc, err
+
+
+def shared_domain_env(tmp_path: Path) -> tuple[int, dict[str, str]]:
+    """A free domain id and the environment for a test process that joins that run's domain
+    (tsm-launch takes the domain with --domain-id; the lock is released for it)."""
+    from tsm_tools.launch import Domain
+    domain = Domain()
+    domain_id = domain.id
+    domain.release()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=str(tmp_path / 'log'))
+    return domain_id, env
+
+
+def run_beside(helper: list[str], launch_args: list[str], *, cwd: Path, helper_env: dict,
+               launch_env: dict) -> tuple[subprocess.CompletedProcess, subprocess.CompletedProcess]:
+    """A helper script (injector, foreign publisher) started first, so that it cannot miss a
+    short run, then tsm-launch; both waited for and reaped. Returns (helper, launch)."""
+    pipes = dict(stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=cwd)
+    side = subprocess.Popen([sys.executable, *helper], env=helper_env, **pipes)
+    launch = subprocess.Popen([str(BIN / 'tsm-launch'), *launch_args], env=launch_env, **pipes)
+    try:
+        s_out, s_err = side.communicate(timeout=180)
+        out, err = launch.communicate(timeout=300)
+    finally:
+        reap(launch)
+        if side.poll() is None:
+            side.kill()
+            side.wait()
+    return (subprocess.CompletedProcess(side.args, side.returncode, s_out, s_err),
+            subprocess.CompletedProcess(launch.args, launch.returncode, out, err))

@@ -358,3 +358,26 @@ def test_bags_without_crcs_are_read_and_said_unverified(tmp_path):
     assert code == 0 and 'checksums:  unverified (no CRC' in out
     code, out, _ = run(recover_cli.main, [str(bag), '--out', str(tmp_path / 'r')])
     assert code == 0 and 'unverified' in out and '4500 messages recovered' in out
+
+
+def test_replay_skips_or_refuses_a_topic_it_cannot_publish(tmp_path):
+    from rosbags.typesys import Stores, get_typestore
+    bag = tmp_path / 'extra'
+    s = scan_bag(REF)
+    writer = BagWriter(bag)
+    writer.open()
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    for cid, ch in sorted(s.channels.items()):
+        conn = writer.add_connection(ch.topic, ch.schema_name, typestore=ts)
+        for p in s.parts[cid]:
+            for i in range(p.log_time.size):
+                writer.write(conn, int(p.log_time[i]), message_bytes(p, i))
+    extra = writer.add_connection('/notes', 'std_msgs/msg/String', typestore=ts)
+    writer.write(extra, 0, bytes.fromhex('0001000003000000686900') + b'\0')
+    writer.close()
+    code, out, err = run(replay.main, [str(bag)])
+    assert code == 0 and "skipping /notes: type 'std_msgs/msg/String'" in err
+    assert '/notes' not in out and c.ENCODERS in out
+    code, _, err = run(replay.main, [str(bag), '--topics', '/notes'])
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "/notes is stored as 'std_msgs/msg/String'" in lines[0]

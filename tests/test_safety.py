@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from graph_helpers import BIN, kill_node, reap, run_until
+from graph_helpers import kill_node, run_beside, run_until, shared_domain_env
 from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import read_series
-from tsm_tools.launch import Domain, run_graph
+from tsm_tools.launch import run_graph
 from tsm_tools.scenarios import load
 
 HERE = Path(__file__).parent
@@ -64,37 +62,21 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
 def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
     clean = run_graph(load('experiment').with_seed(6), duration=40.0, mode='lockstep',
                       bag=tmp_path / 'clean', progress=False)
-    domain = Domain()
-    domain_id = domain.id
-    domain.release()   # tsm-launch takes it; the injector joins the same domain
+    domain_id, env = shared_domain_env(tmp_path)
     bag = tmp_path / 'dirty'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_LOG_DIR=str(tmp_path / 'log'))
     # The injector signs with the run's key, so its messages pass the tag and meet the
     # checks behind it (test_trust covers unsigned ones).
     key = trust.new_key()
     env[trust.KEY_ENV] = env['TSM_INJECT_KEY'] = key
-    # The injector starts first and fires as soon as the nodes subscribe, so it cannot
-    # miss a short run on a slow machine.
-    injector = subprocess.Popen([sys.executable, str(HERE / 'injector.py'), '25'], env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', '6',
-                               '--duration', '40', '--bag', str(bag), '--domain-id', str(domain_id),
-                               '--no-progress', '--json'],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              cwd=tmp_path)
-    try:
-        inj_out, inj_err = injector.communicate(timeout=120)
-        out, err = launch.communicate(timeout=300)
-    finally:
-        reap(launch)
-        if injector.poll() is None:
-            injector.kill()
-            injector.wait()
-    inj = subprocess.CompletedProcess(injector.args, injector.returncode, inj_out, inj_err)
-    assert inj.returncode == 0, (inj.stderr, err[-2000:])
+    inj, launch = run_beside(
+        [str(HERE / 'injector.py'), '25'],
+        ['--scenario', 'experiment', '--seed', '6', '--duration', '40', '--bag', str(bag),
+         '--domain-id', str(domain_id), '--no-progress', '--json'],
+        cwd=tmp_path, helper_env=env, launch_env=env)
+    assert inj.returncode == 0, (inj.stderr, launch.stderr[-2000:])
     assert int(inj.stdout.strip()) == 200
-    assert launch.returncode == 0, err
+    assert launch.returncode == 0, launch.stderr
+    out = launch.stdout
     dirty = json.loads(out.strip().splitlines()[-1])
     # Bit for bit the same run: nothing injected reached an integrator or an adaptive law.
     assert dirty['mse_encoder'] == clean.mse_encoder and dirty['mse_truth'] == clean.mse_truth

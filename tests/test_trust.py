@@ -9,17 +9,16 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from graph_helpers import BIN, reap
+from graph_helpers import BIN, run_beside, shared_domain_env
 from tsm_msgs_py import contract as c, trust
 from tsm_msgs_py.cdr import decode_joint_state, encode_joint_state
 from tsm_tools.bag import read_series
-from tsm_tools.launch import Domain, run_graph
+from tsm_tools.launch import run_graph
 from tsm_tools.scenarios import load
 
 HERE = Path(__file__).parent
@@ -84,35 +83,20 @@ def attacked_run(tmp_path: Path, mode: str, *, signed_by: str | None, args: tupl
                  run_mode: str = 'lockstep', duration: float = DURATION, seconds: float = 2.0):
     """A run with tests/foreign.py on its domain. ``signed_by``: None (unsigned), 'run'
     (the foreign process has the run's key), or the launcher runs ``--unsigned``."""
-    domain = Domain()
-    domain_id = domain.id
-    domain.release()
-    base = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                ROS_LOG_DIR=str(tmp_path / 'log'))
+    domain_id, base = shared_domain_env(tmp_path)
     base.pop(trust.KEY_ENV, None)
     key = trust.new_key()
-    launch_env = dict(base, **{trust.KEY_ENV: key})
-    foreign_env = dict(base, TSM_FOREIGN_KEY=key if signed_by == 'run' else '')
     bag = tmp_path / 'attacked'
-    foreign = subprocess.Popen([sys.executable, str(HERE / 'foreign.py'), mode, str(seconds)],
-                               env=foreign_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, cwd=tmp_path)
-    launch = subprocess.Popen([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--seed', str(SEED),
-                               '--duration', str(duration), '--bag', str(bag), '--mode', run_mode,
-                               '--domain-id', str(domain_id), '--no-progress', '--json', *args],
-                              env=launch_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True, cwd=tmp_path)
-    try:
-        f_out, f_err = foreign.communicate(timeout=180)
-        out, err = launch.communicate(timeout=300)
-    finally:
-        reap(launch)
-        if foreign.poll() is None:
-            foreign.kill()
-            foreign.wait()
-    assert foreign.returncode == 0, f_err
-    assert int(f_out.strip()) > 100, 'the foreign publisher sent too little to test anything'
-    assert launch.returncode == 0, err
+    foreign, launch = run_beside(
+        [str(HERE / 'foreign.py'), mode, str(seconds)],
+        ['--scenario', 'experiment', '--seed', str(SEED), '--duration', str(duration), '--bag', str(bag),
+         '--mode', run_mode, '--domain-id', str(domain_id), '--no-progress', '--json', *args],
+        cwd=tmp_path, helper_env=dict(base, TSM_FOREIGN_KEY=key if signed_by == 'run' else ''),
+        launch_env=dict(base, **{trust.KEY_ENV: key}))
+    assert foreign.returncode == 0, foreign.stderr
+    assert int(foreign.stdout.strip()) > 100, 'the foreign publisher sent too little to test anything'
+    assert launch.returncode == 0, launch.stderr
+    out = launch.stdout
     return json.loads(out.strip().splitlines()[-1]), bag
 
 

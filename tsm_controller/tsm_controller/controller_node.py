@@ -112,8 +112,10 @@ class ControllerNode(TsmNode):
             self.tripped = True
             self.previous, self.paced = None, 0
             self.trips += 1
+            how = ('commanding zero torque' if self.sim_time else
+                   "the plant's command_max_age zeroes the torque")
             self.get_logger().warning(f'watchdog: no fresh estimate for {self.watchdog.periods} '
-                                      'periods, commanding zero torque')
+                                      f'periods, {how}')
             self.events.report(stamp_ns, 2, 'watchdog tripped: zero torque',
                                {'trips': self.trips, 'last_estimate_ns': self.last_ns})
         if not self.sim_time or not self.plant_listening():

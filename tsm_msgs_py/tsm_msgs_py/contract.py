@@ -4,7 +4,8 @@ Every node, tool and test takes topic names, message layouts and converters from
 Message classes are imported lazily so the cores can import this module without a ROS
 installation.
 
-Layouts (all ``sensor_msgs/JointState``; ``header.stamp`` = sim time t_k of the sample):
+Layouts (all ``sensor_msgs/JointState``; ``header.stamp`` = sim time t_k of the sample;
+``header.frame_id`` empty, or in a signed run the message's tag, see :mod:`tsm_msgs_py.trust`):
 
 =================== ========================= =====================================================
 topic               names                     fields

@@ -33,6 +33,15 @@ def load_messages(bag: Path, topics: list[str] | None) -> tuple[list[tuple[int, 
         missing = [t for t in topics if t not in types]
         if missing:
             raise CliError(f"{bag}: no topic {missing[0]} (it has {', '.join(sorted(types))})")
+    known = {c.JOINT_STATE, c.CLOCK_TYPE, c.DIAGNOSTIC_TYPE}
+    foreign = sorted(t for t, ty in types.items() if ty not in known and (not topics or t in topics))
+    if foreign and topics:
+        raise CliError(f'{bag}: {foreign[0]} is stored as {types[foreign[0]]!r}, which tsm-replay '
+                       f"does not publish (it publishes {', '.join(sorted(known))})")
+    for t in foreign:
+        print(f'{PROG}: skipping {t}: type {types[t]!r} is not one tsm-replay publishes',
+              file=sys.stderr)
+    topics = topics or [t for t in types if t not in foreign]
     rank = {t.name: i for i, t in enumerate(c.TOPICS)}
     out = []
     for cid, ch in s.channels.items():
