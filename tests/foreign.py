@@ -47,9 +47,14 @@ def main() -> int:
         n = len(c.NAMES[topic])
         return {'position': [v] * n, 'velocity': [v] * n, 'effort': [v] * n}
 
+    echoed = [-1]
+
     def on_encoders(raw: bytes) -> None:
         from tsm_msgs_py.cdr import stamp_ns
         ns = stamp_ns(raw)
+        if ns <= echoed[0]:
+            return        # our own echo comes back too: one answer a sample, not a flood
+        echoed[0] = ns
         send(c.COMMAND, ns, effort=[0.777])
         send(c.ESTIMATE, ns, **values(c.ESTIMATE, 0.3))
         send(c.ENCODERS, ns, position=[0.5, 0.5])

@@ -339,13 +339,18 @@ def test_undecodable_messages_are_one_line(tmp_path):
 def test_metadata_that_is_not_a_mapping_is_one_line(intact, tmp_path, text):
     bag = damaged_copy(intact, tmp_path, lambda d: None)
     (bag / 'metadata.yaml').write_text(text)
-    tools = {'tsm-analyze': TOOLS['tsm-analyze'], 'tsm-bag-info': TOOLS['tsm-bag-info'],
-             'tsm-bag-recover': lambda b: recover_cli.main([str(b), '--out', str(tmp_path / 'r')])}
+    tools = {'tsm-analyze': TOOLS['tsm-analyze'], 'tsm-bag-info': TOOLS['tsm-bag-info']}
     for prog, tool in tools.items():
         code, _, err = run(tool, bag)
         lines = err.strip().splitlines()
         assert code == 2 and len(lines) == 1 and 'metadata.yaml' in lines[0] and 'not a mapping' in lines[0], \
             (prog, err)
+    # Recovery still brings every message back, and says what it could not carry over.
+    code, out, err = run(lambda b: recover_cli.main([str(b), '--out', str(tmp_path / 'r')]), bag)
+    assert code == 0 and err == '', err
+    if not (bag / 'tsm-run.json').is_file():
+        assert "the run's metadata is not carried over" in out and 'not a mapping' in out
+    assert recovered_messages(tmp_path / 'r') == intact['messages']
 
 
 def test_bags_without_crcs_are_read_and_said_unverified(tmp_path):
@@ -381,3 +386,27 @@ def test_replay_skips_or_refuses_a_topic_it_cannot_publish(tmp_path):
     code, _, err = run(replay.main, [str(bag), '--topics', '/notes'])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and "/notes is stored as 'std_msgs/msg/String'" in lines[0]
+
+
+def test_recover_of_the_current_directory(intact, tmp_path, monkeypatch):
+    bag = damaged_copy(intact, tmp_path, lambda d: None)
+    monkeypatch.chdir(bag)
+    code, out, err = run(recover_cli.main, ['.'])
+    assert code == 0, err
+    assert recovered_messages(bag.with_name(bag.name + '-recovered')) == intact['messages']
+
+
+def test_crc_patch_split_across_writes_replaces_and_never_inserts(tmp_path):
+    import io
+    import zlib
+    from tsm_tools.bag_writer import _CrcFile
+    data = bytes(range(40))
+    for cut in range(0, 41):          # every way of splitting one write in two
+        raw = io.BytesIO()
+        f = _CrcFile(raw, 0)
+        f.patch = (10, b'\xaa\xbb\xcc\xdd')
+        f.write(data[:cut])
+        f.write(data[cut:])
+        want = data[:10] + b'\xaa\xbb\xcc\xdd' + data[14:]
+        assert raw.getvalue() == want, cut
+        assert f.crc == zlib.crc32(want) and f.tell() == 40

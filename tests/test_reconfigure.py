@@ -104,3 +104,13 @@ def test_time_base_and_estimator_kind_are_read_only_in_the_specs():
     for n in ('period', 'substeps', 'seed', 'sensors.cpr', 'configuration.mode'):
         assert plant[n].metadata['read_only'], n
     assert not plant['friction.sigma'].metadata['read_only']
+
+
+def test_reconfigure_keeps_the_adaptive_state_and_projects_it_onto_new_bounds():
+    p = AdaptiveBacksteppingParams(projection=True, m_min=0.01, m_max=0.08, D_max=0.3)
+    law = AdaptiveBackstepping(p)
+    law.m_hat, law.D_hat, law.theta_hat = 0.07, 0.25, [0.1, 0.2, 0.3]
+    law.reconfigure(dataclasses.replace(p, m_max=0.05, D_max=0.1))
+    assert (law.m_hat, law.D_hat, law.theta_hat) == (0.05, 0.1, [0.1, 0.2, 0.3])
+    law.reconfigure(dataclasses.replace(p, alpha_1=p.alpha_1 * 2))
+    assert (law.m_hat, law.D_hat) == (0.05, 0.1)     # widened bounds do not move the estimates

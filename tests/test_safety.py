@@ -133,3 +133,35 @@ def test_frozen_estimator_backlog_never_reaches_the_control_law(tmp_path):
     assert stamps == sorted(stamps)
     kinds = [e[3] for e in events if 'watchdog' in e[3]]
     assert kinds[:2] == ['watchdog tripped: zero torque', 'watchdog cleared: control resumed'], kinds
+
+
+def test_lockstep_run_resumes_after_an_estimator_stall_longer_than_the_stamp_lead(tmp_path):
+    """The estimator held 3 s in lockstep: the controller trips and answers every sample
+    with zero torque, so the plant runs on, past STAMP_LEAD; once the estimator runs
+    again, the controller acts on none of the samples it missed and control resumes."""
+    import signal
+    import time
+    from graph_helpers import children
+    params = tmp_path / 'fast.yaml'
+    params.write_text('tsm_plant:\n  ros__parameters:\n    command_timeout: 0.2\n')
+
+    def stall(p):
+        pid = next(pid for pid, cmd in children(p.pid).items() if 'estimator_node' in cmd)
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(3.0)
+        os.kill(pid, signal.SIGCONT)
+        time.sleep(4.0)
+        p.send_signal(signal.SIGINT)
+
+    bag = tmp_path / 'stalled'
+    proc, err = run_until(bag, tmp_path, '--params', str(params), size=300_000, then=stall)
+    assert proc.returncode == 130, err
+    s = read_series(bag, [c.ENCODERS, c.REFERENCE])
+    acted = s[c.REFERENCE].stamps
+    gaps = np.diff(acted)
+    k = int(np.argmax(gaps))
+    assert gaps[k] > c.STAMP_LEAD * 10_000_000, 'the stall did not outrun the stamp lead'
+    assert acted.size - (k + 1) >= 100, 'control did not resume after the stall'
+    # The estimator did answer the missed samples (the backlog), the controller none.
+    est = s[c.ESTIMATE].stamps if c.ESTIMATE in s else read_series(bag, [c.ESTIMATE])[c.ESTIMATE].stamps
+    assert np.sum((est > acted[k]) & (est < acted[k + 1])) >= 50

@@ -10,7 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from graph_helpers import children, kill_node, run_until, start_launch, tsm, wait_for, wait_recording
+from graph_helpers import (
+    children, kill_node, run_until, shared_domain_env, start_launch, tsm, wait_for, wait_recording)
 from tsm_msgs_py import contract as c
 from tsm_tools.mcap_scan import message_bytes, scan
 
@@ -118,7 +119,8 @@ def _free(domain: int) -> bool:
         return True
 
 
-def _run_then(tmp_path, act, domain: int):
+def _run_then(tmp_path, act):
+    domain, _ = shared_domain_env(tmp_path)
     bag = tmp_path / 'run'
     proc = start_launch(bag, tmp_path, '--domain-id', str(domain))
     nodes = []
@@ -146,7 +148,7 @@ def test_two_sigints_in_a_row_leave_no_process_and_a_finalized_bag(tmp_path):
         p.send_signal(signal.SIGINT)
         time.sleep(0.1)
         p.send_signal(signal.SIGINT)
-    proc, bag = _run_then(tmp_path, twice, domain=211)
+    proc, bag = _run_then(tmp_path, twice)
     err = proc.stderr.read()
     assert proc.returncode == 130, err
     assert 'still stopping' in err and 'finalized' in err
@@ -157,7 +159,7 @@ def test_two_sigints_in_a_row_leave_no_process_and_a_finalized_bag(tmp_path):
 def test_nodes_die_with_a_killed_launcher(tmp_path):
     # SIGKILL gives the launcher no chance to clean up: the nodes stop by themselves
     # (SIGTERM on their parent's death), and the recorder still closes the bag.
-    proc, bag = _run_then(tmp_path, lambda p: p.kill(), domain=212)
+    proc, bag = _run_then(tmp_path, lambda p: p.kill())
     assert proc.returncode == -signal.SIGKILL
     wait_for(lambda: (bag / 'metadata.yaml').is_file(), 10, 'metadata.yaml')
     assert tsm('tsm-analyze', str(bag)).returncode == 0

@@ -14,7 +14,7 @@ from tsm_msgs_py.params import ParamGroup, spec
 @dataclass(frozen=True)
 class ControllerConfig(ParamGroup):
     kind: str = spec('adaptive_backstepping', choices=('adaptive_backstepping', 'pid'),
-                     doc='control law')
+                     doc='control law', read_only=True)
     reference: ReferenceParams = field(default_factory=ReferenceParams)
     adaptive_backstepping: AdaptiveBacksteppingParams = field(default_factory=AdaptiveBacksteppingParams)
     pid: PidParams = field(default_factory=PidParams)

@@ -31,10 +31,6 @@ from tsm_msgs_py.node_support import (
 from tsm_controller.watchdog import WatchdogParams
 
 
-# Realtime resynchronization after a trip, when no stamp is due (see ControllerNode.stale).
-RESYNC = 10
-
-
 class ControllerNode(TsmNode):
     def __init__(self) -> None:
         super().__init__(c.NODE_NAMES[c.CONTROLLER])
@@ -56,14 +52,15 @@ class ControllerNode(TsmNode):
         key = run_key()
         self.signer = Signer(key)
         self.events = EventLog(self, self.diag)
-        self.guard = InputGuard(self, 'estimate', c.ESTIMATE, self.events, key)
-        self.peers = peers
         self.period_ns = c.sample_ns(1, self.config.period)
+        self.guard = InputGuard(self, 'estimate', c.ESTIMATE, self.events, key,
+                                resync_period_ns=self.period_ns)
         self.last_ns: int | None = None       # stamp of the last accepted estimate
         self.last_wall = 0.0
         self.previous: tuple[int, float] | None = None   # stamp, wall time of the last since a trip
         self.paced = 0          # estimates in a row since a trip that came at the sample rate
         self.clock = PlausibleClock(self.period_ns)   # lockstep: /clock without foreign jumps
+        self.clocks_since = 0     # lockstep: /clock updates since the last accepted estimate
         self.tripped = False
         self.trips = 0
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -89,7 +86,10 @@ class ControllerNode(TsmNode):
         n = self.watchdog.periods
         if not self.clock.update(now) or not n or self.last_ns is None:
             return
-        if now - self.last_ns >= n * self.period_ns:
+        self.clocks_since += 1
+        # The plant publishes one /clock a sample: n of them without an estimate, not one
+        # (unsigned) jump, is what trips the watchdog.
+        if self.clocks_since >= n and now - self.last_ns >= n * self.period_ns:
             self.trip(now)
 
     def on_wall_tick(self) -> None:
@@ -97,16 +97,12 @@ class ControllerNode(TsmNode):
         if n and self.last_ns is not None and time.monotonic() - self.last_wall >= n * self.config.period:
             self.trip(self.last_ns + n * self.period_ns)
 
-    def plant_listening(self) -> bool:
-        """Whether the plant still subscribes to the commands (it has not stopped)."""
-        expected = c.subscribers_of(c.COMMAND, self.peers.roles)
-        return self.pubs[c.COMMAND].get_subscription_count() >= expected
-
     def trip(self, stamp_ns: int) -> None:
-        """Zero torque. Lockstep: a zero command for every sample while tripped (none once
-        the plant has stopped). Realtime: no command, since any stamp after the last
-        sample answered may be one the plant never publishes; the plant's own
-        ``command_max_age`` is the safe state there (a rig driver's must be too)."""
+        """Zero torque. Lockstep: a zero command for every sample while tripped (stamped with
+        the /clock the plant published for it: none once the plant has stopped). Realtime:
+        no command, since any stamp after the last sample answered may be one the plant
+        never publishes; the plant's own ``command_max_age`` is the safe state there (a rig
+        driver's must be too)."""
         first = not self.tripped
         if first:
             self.tripped = True
@@ -118,7 +114,7 @@ class ControllerNode(TsmNode):
                                       f'periods, {how}')
             self.events.report(stamp_ns, 2, 'watchdog tripped: zero torque',
                                {'trips': self.trips, 'last_estimate_ns': self.last_ns})
-        if not self.sim_time or not self.plant_listening():
+        if not self.sim_time:
             return
         self.pubs[c.COMMAND].publish(self.signer.joint_state(c.COMMAND, stamp_ns, c.COMMAND_NAMES,
                                                              effort=(0.0,)))
@@ -126,31 +122,32 @@ class ControllerNode(TsmNode):
     def known_ns(self, now: float) -> int:
         """The newest sim time this node knows: its /clock, or its last estimate plus wall time since."""
         if self.sim_time:
-            self.clock.update(self.get_clock().now().nanoseconds)
-            return self.clock.ns
+            return self.clock.ns          # kept by on_clock, at every /clock update
         if self.last_ns is None:
             return 0
         return self.last_ns + int((now - self.last_wall) * 1e9)
 
     def reconfigure(self, config: ControllerConfig) -> None:
-        """New gains take effect on the next sample; adaptive states are kept."""
-        if config.kind != self.config.kind:
-            self.controller = make_controller(config)
-        else:
-            self.controller.reconfigure(getattr(config, config.kind))
+        """New gains take effect on the next sample; adaptive states are kept (kind is
+        read-only: each law has its own time base)."""
+        self.controller.reconfigure(getattr(config, config.kind))
         self.reference = Reference(config.reference)
         self.config = config
 
     def stale(self, now: float, ns: int) -> bool:
-        """Realtime, after a trip: whether this estimate is part of the backlog a stall left.
+        """Whether this estimate is part of the backlog a stall left.
 
-        It is not if its stamp is within the watchdog's periods of the sample the wall
-        clock says is due (the last accepted stamp plus the wall time since). Should the
-        plant's own clock have fallen behind the wall, no stamp is ever due: then the
-        stream is taken back once RESYNC estimates in a row have advanced their stamps no
-        faster than the wall clock (a backlog advances a period in microseconds).
+        Lockstep: an estimate of a sample more than the watchdog's periods before the
+        newest /clock (the plant stepped on without it). Realtime, after a trip: unless its stamp
+        is within the watchdog's periods of the sample the wall clock says is due (the
+        last accepted stamp plus the wall time since). Should the plant's own clock have
+        fallen behind the wall, no stamp is ever due: then the stream is taken back once
+        STAMP_RESYNC estimates in a row have advanced their stamps no faster than the
+        wall clock (a backlog advances a period in microseconds).
         """
-        if self.sim_time or self.last_ns is None:
+        if self.sim_time:
+            return ns < self.clock.ns - self.watchdog.periods * self.period_ns
+        if self.last_ns is None:
             return False
         n = self.watchdog.periods
         if n and not self.tripped and now - self.last_wall >= n * self.config.period:
@@ -163,7 +160,7 @@ class ControllerNode(TsmNode):
         else:
             self.paced = 0
         due = self.last_ns + int((now - self.last_wall) * 1e9)
-        return ns < due - n * self.period_ns and self.paced < RESYNC
+        return ns < due - n * self.period_ns and self.paced < c.STAMP_RESYNC
 
     def on_estimate(self, raw: bytes) -> None:
         now = time.monotonic()
@@ -178,7 +175,7 @@ class ControllerNode(TsmNode):
             self.guard.reject('stale', 'queued during a stall; control resumes at the sample rate',
                               self.last_ns or 0)
             return
-        self.last_ns, self.last_wall = ns, now
+        self.last_ns, self.last_wall, self.clocks_since = ns, now, 0
         if self.tripped:
             self.tripped = False
             self.get_logger().info('watchdog: estimates are back, control resumed')

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.node_support import (
-    EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,
+    EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode,
     declare_peers, main_for, run_key, stamp_horizon)
 
 
@@ -32,12 +32,11 @@ class EstimatorNode(TsmNode):
         self.gate.subscriptions[c.ENCODERS] = self.sub
         key = run_key()
         self.signer = Signer(key)
-        self.guard = InputGuard(self, 'encoder message', c.ENCODERS, EventLog(self, self.diag), key)
+        self.period_ns = c.sample_ns(1, self.config.period)
+        self.guard = InputGuard(self, 'encoder message', c.ENCODERS, EventLog(self, self.diag), key,
+                                resync_period_ns=self.period_ns)
         self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
         self.last_wall = 0.0
-        self.sim_time = bool(self.get_parameter('use_sim_time').value)
-        self.period_ns = c.sample_ns(1, self.config.period)
-        self.clock = PlausibleClock(self.period_ns)
         self.count_step = 2 * 3.141592653589793 / (4 * self.config.tilli.cpr)
 
     def reconfigure(self, config: EstimatorConfig) -> None:
@@ -47,10 +46,9 @@ class EstimatorNode(TsmNode):
         self.config = config
 
     def known_ns(self) -> int:
-        """The newest sim time this node knows: its /clock, or its last sample plus wall time since."""
-        if self.sim_time:
-            self.clock.update(self.get_clock().now().nanoseconds)
-            return self.clock.ns
+        """The newest sim time this node can be sure of: its last sample plus the wall time
+        since (in lockstep too: sim time runs no slower than the samples it gets, and
+        reading the /clock would cost more than the rest of the check)."""
         if self.last is None:
             return 0
         return self.last[0] + int((time.monotonic() - self.last_wall) * 1e9)
@@ -67,7 +65,7 @@ class EstimatorNode(TsmNode):
             _, a_last, j_last = self.last
             reach = self.config.max_speed * (ns - t_last) / 1e9 + 2 * self.count_step
             if abs(x_a - a_last) > reach or abs(x_j - j_last) > reach:
-                self.guard.reject('jump', f'encoder jump larger than {reach:.4g} rad in one sample', ns)
+                self.guard.reject('jump', f'encoder jump larger than {reach:.4g} rad in one sample', t_last)
                 return
         self.last = (ns, x_a, x_j)
         self.last_wall = time.monotonic()

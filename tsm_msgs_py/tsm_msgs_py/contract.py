@@ -57,6 +57,12 @@ PARENT_ENV = 'TSM_PARENT_PID'
 # (node_support.stamp_horizon): a sample comes every period, so one stamped much later
 # is not from this run's plant.
 STAMP_LEAD = 100
+# A real jump (a node started late, a stall longer than the lead, a replay with a hole)
+# is followed: STAMP_RESYNC inputs in a row past the window, each newer than the one
+# before and within the lead of it, while nothing was accepted for STAMP_RESYNC periods
+# of wall time. A foreign stream beside the real one never gets there: every accepted
+# real input starts the count again.
+STAMP_RESYNC = 10
 ACK_TIMEOUT_STOPPED = 5.0
 ACK_TIMEOUT_FINISHED = 20.0
 

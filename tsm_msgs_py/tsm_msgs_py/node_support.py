@@ -303,6 +303,30 @@ def flush_publishers(node: Node, *, timeout: float) -> bool:
     return acked
 
 
+class _OrphanSafeStream:
+    """stdout/stderr piped to a launcher: once the launcher is gone (the pipe broken), the
+    node's lines go nowhere instead of raising in the middle of its stop."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except (BrokenPipeError, OSError, ValueError):
+            self._stream = open(os.devnull, 'w')
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except (BrokenPipeError, OSError, ValueError):
+            self._stream = open(os.devnull, 'w')
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
 def die_with_parent() -> bool:
     """SIGTERM this process when its launcher dies (Linux); False if it has died already.
 
@@ -310,7 +334,10 @@ def die_with_parent() -> bool:
     started by hand is left alone.
     """
     parent = os.environ.get(contract.PARENT_ENV)
-    if not parent or not sys.platform.startswith('linux'):
+    if not parent:
+        return True
+    sys.stdout, sys.stderr = _OrphanSafeStream(sys.stdout), _OrphanSafeStream(sys.stderr)
+    if not sys.platform.startswith('linux'):
         return True
     import ctypes
     PR_SET_PDEATHSIG = 1
@@ -439,9 +466,11 @@ class InputGuard:
     """
 
     def __init__(self, node: Node, what: str, topic: str, events: EventLog,
-                 key: bytes | None = None) -> None:
+                 key: bytes | None = None, *, resync_period_ns: int | None = None) -> None:
         self.node, self.what, self.topic, self.events, self.key = node, what, topic, events, key
         self.counts: dict[str, int] = {}
+        # Following a real jump past the stamp window (contract.STAMP_RESYNC); None: never.
+        self.follow = None if resync_period_ns is None else JumpFollower(resync_period_ns)
 
     @property
     def total(self) -> int:
@@ -475,9 +504,14 @@ class InputGuard:
             self.reject('stamp', f'stamp {ns} ns is not after {after_ns} ns', report_ns)
             return None
         if until_ns is not None and ns > until_ns:
-            self.reject('future', f'stamp {ns} ns is past {until_ns} ns, the latest this node '
-                        'can expect', report_ns)
-            return None
+            if self.follow is None or not self.follow.beyond(ns):
+                self.reject('future', f'stamp {ns} ns is past {until_ns} ns, the latest this node '
+                            'can expect', report_ns)
+                return None
+            self.events.report(report_ns, 1, f'{self.what}: stamps jumped to {ns} ns, followed',
+                               {'from_ns': report_ns, 'to_ns': ns})
+        if self.follow is not None:
+            self.follow.accepted()
         return ns, values
 
     def reject(self, kind: str, detail: str, report_ns: int) -> None:
@@ -491,22 +525,46 @@ class InputGuard:
                                {f'rejected_{k}': v for k, v in self.counts.items()})
 
 
+class JumpFollower:
+    """Whether a run of times past a window is a real jump to follow (contract.STAMP_RESYNC)."""
+
+    def __init__(self, period_ns: int) -> None:
+        self._lead = contract.STAMP_LEAD * period_ns
+        self._quiet = contract.STAMP_RESYNC * period_ns / 1e9
+        self._last_wall = -math.inf      # nothing accepted yet: a late start is followed too
+        self._run: tuple[int, int] | None = None    # newest time past the window, run length
+
+    def accepted(self) -> None:
+        self._last_wall, self._run = time.monotonic(), None
+
+    def beyond(self, ns: int) -> bool:
+        """Count ``ns``, past the window; True when the run is to be followed from here."""
+        run = self._run
+        if run is not None and ns == run[0]:
+            return False        # the same time read again (a clock between updates): no news
+        n = run[1] + 1 if run is not None and run[0] < ns <= run[0] + self._lead else 1
+        self._run = (ns, n)
+        return n >= contract.STAMP_RESYNC and time.monotonic() - self._last_wall >= self._quiet
+
+
 class PlausibleClock:
     """A node's /clock without the jumps no plant makes.
 
     /clock carries no tag (a Clock has no header), and the plant steps one period at a
     time: a value more than contract.STAMP_LEAD periods past the last plausible one is
-    ignored. Sim time starts at 0.
+    ignored, unless it is a real jump (:class:`JumpFollower`). Sim time starts at 0.
     """
 
     def __init__(self, period_ns: int) -> None:
         self.ns = 0
         self._lead = contract.STAMP_LEAD * period_ns
+        self._follow = JumpFollower(period_ns)
 
     def update(self, now_ns: int) -> bool:
         """Take ``now_ns`` (the node clock's time) if plausible; whether it was."""
-        if now_ns > self.ns + self._lead:
+        if now_ns > self.ns + self._lead and not self._follow.beyond(now_ns):
             return False
+        self._follow.accepted()
         self.ns = max(self.ns, now_ns)
         return True
 

@@ -47,11 +47,15 @@ class _CrcFile:
         self.marks: dict[int, int] | None = None
 
     def write(self, data) -> int:
-        if self.patch is not None and self._pos <= self.patch[0] < self._pos + len(data):
+        if self.patch is not None:
             at, value = self.patch
-            data = bytearray(data)
-            data[at - self._pos:at - self._pos + len(value)] = value
-            self.patch = None
+            lo = at - self._pos                  # where the patch starts in this write
+            if lo < len(data) and lo + len(value) > 0:
+                data = bytearray(data)
+                s, e = max(lo, 0), min(lo + len(value), len(data))
+                data[s:e] = value[s - lo:e - lo]     # same length: never inserts
+                if lo + len(value) <= len(data):
+                    self.patch = None                # else the rest goes in the next write
         if self.marks is not None:
             self.marks[self._pos] = self.crc
         self.crc = zlib.crc32(data, self.crc)

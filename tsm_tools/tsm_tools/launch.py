@@ -293,14 +293,15 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     if signed:
         env[trust.KEY_ENV] = os.environ.get(trust.KEY_ENV) or trust.new_key()
     graph = Graph(params_file, work, env, keep_fds=(domain.fd,))
-    STOP.stopping = False
-    bar = _Progress(enabled=progress, duration=duration)
+    bar = None
     t_start = time.monotonic()
     failed: NodeProcess | None = None
     interrupted = None
     try:
+        STOP.stopping = False    # inside the try: from here a signal always reaches the finally
         if STOP.received:
             raise KeyboardInterrupt
+        bar = _Progress(enabled=progress, duration=duration)
         plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
         died_at = None
         while True:
@@ -353,7 +354,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         interrupted = True
     finally:
         STOP.stopping = True     # from here on a signal is noted, never raised
-        bar.close()
+        if bar is not None:
+            bar.close()
         # The plant first (no new sample), then estimator and controller once they have
         # answered the last sample, then the recorder, which finalizes the bag last.
         graph.stop([c.PLANT])
@@ -362,6 +364,9 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         graph.stop([c.ESTIMATOR, c.CONTROLLER])
         graph.stop([c.RECORDER])
         domain.release()
+        if STOP.received:
+            interrupted = True   # a signal while a finished run was stopping still stops
+        STOP.stopping = False
     wall = time.monotonic() - t_start
     reached = graph.progress[0] * scenario.plant.period
     if failed is not None:

@@ -88,8 +88,8 @@ class RecorderNode(TsmNode):
         final, reached = self.params.final_stamp_ns, self.reached
         sample_topic = topic in self.expected_topics
         # A run with a key records only its own graph's JointStates (see tsm_msgs_py.trust).
-        key = self.key if c.NAMES.get(topic) and topic in {t.name for t in c.TOPICS
-                                                            if t.type == c.JOINT_STATE} else None
+        key = self.key if topic in {t.name for t in c.TOPICS if t.type == c.JOINT_STATE} else None
+        timed = topic in c.SAMPLE_TOPICS     # /clock too, in realtime runs where it is not expected
         verify = trust.verify
 
         def on_message(raw: bytes) -> None:
@@ -102,7 +102,7 @@ class RecorderNode(TsmNode):
                                               "run's key; further ones are counted")
                 return
             stamp = stamp_ns(raw)
-            if final and stamp > final and sample_topic:
+            if final and stamp > final and timed:
                 # Stamped past the run's last sample: not from this run's loop.
                 self.foreign += 1
                 return

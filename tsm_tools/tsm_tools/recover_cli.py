@@ -43,8 +43,9 @@ class Recovery:
     undefined: int = 0      # messages dropped for want of their channel's definition
 
 
-def run_metadata(bag: Path) -> dict[str, str]:
-    """The run's metadata: tsm-run.json (written at start), else metadata.yaml's custom_data."""
+def run_metadata(bag: Path, notes: list[str]) -> dict[str, str]:
+    """The run's metadata: tsm-run.json (written at start), else metadata.yaml's custom_data;
+    if neither can be read, none (said in ``notes``)."""
     run_file = bag / RUN_FILE if bag.is_dir() else None
     if run_file is not None and run_file.is_file():
         try:
@@ -53,7 +54,13 @@ def run_metadata(bag: Path) -> dict[str, str]:
             custom = None
         if isinstance(custom, dict):
             return {str(k): str(v) for k, v in custom.items()}
-    return custom_data(bag) if bag.is_dir() else {}
+    if not bag.is_dir():
+        return {}
+    try:
+        return custom_data(bag)
+    except BagError as exc:     # a damaged metadata.yaml does not stop the messages coming back
+        notes.append(f'the run\'s metadata is not carried over: {exc}')
+        return {}
 
 
 def _notes(path: Path, s: Scan, rec: Recovery) -> None:
@@ -94,8 +101,8 @@ def _check_summary_channels(path: Path, s: Scan, rec: Recovery) -> None:
 def recover(bag: Path, out: Path) -> Recovery:
     if out.exists():
         raise CliError(f'{out} exists already; choose another --out')
-    custom = run_metadata(bag)
     rec = Recovery()
+    custom = run_metadata(bag, rec.notes)
     rows = []
     types: dict[str, str] = {}
     for path in mcap_files(bag):
@@ -144,8 +151,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--out', type=Path, help='the rebuilt bag (default: BAG-recovered)')
     args = p.parse_args(argv)
     try:
-        out = args.out or args.bag.with_name(args.bag.name + '-recovered')
-        rec = recover(args.bag, out)
+        bag = args.bag.resolve()
+        out = args.out or bag.with_name(bag.name + '-recovered')
+        rec = recover(bag, out)
         print(f'{out}: {sum(rec.counts.values())} messages recovered')
         for topic, n in sorted(rec.counts.items()):
             print(f'  {topic:24s} {n:8d}')
