@@ -8,10 +8,11 @@ only on messages signed with that key.
 
 The tag is keyed BLAKE2b-256 (a MAC by design, RFC 7693 §2.9; 2.5x faster here than
 HMAC-SHA256) over the topic name and the message bytes with an empty
-``header.frame_id``, base64url without padding (43 characters), carried in
-``header.frame_id``. A message stays an ordinary ``sensor_msgs/JointState``: any ROS 2
-tool reads it. 43 characters keep every later field at the alignment it has with an
-empty frame_id, so signing and checking splice bytes instead of re-encoding.
+``header.frame_id``, truncated to 96 bits (an online forgery needs about 2^96 tries),
+base64url (16 characters), carried in ``header.frame_id``. A message stays an ordinary
+``sensor_msgs/JointState``: any ROS 2 tool reads it. The frame_id block then takes 24
+bytes, a multiple of 8 like an empty one's, so every later field keeps its alignment and
+signing and checking splice bytes instead of re-encoding.
 
 Without a key (nodes started by hand, a rig driver that does not sign) nothing is
 signed or checked.
@@ -26,12 +27,15 @@ import os
 import struct
 
 KEY_ENV = 'TSM_RUN_KEY'
-TAG_LEN = 43
+TAG_BYTES = 12                                      # 96 bits
+TAG_LEN = 16                                        # its base64 characters
 _EMPTY_FRAME = struct.pack('<I', 1) + b'\x00' * 4   # length 1 (the NUL), NUL, 3 bytes pad
 _TAG_FRAME = struct.pack('<I', TAG_LEN + 1)
+_TAG_TAIL = b'\x00' * 4                             # the NUL and 3 bytes pad: 24 bytes in all
 _HEAD = 12                                          # encapsulation + stamp
 _BODY = _HEAD + len(_EMPTY_FRAME)                    # where an unsigned message's names start
-_SIGNED_BODY = _HEAD + 4 + TAG_LEN + 1
+_SIGNED_BODY = _HEAD + 4 + TAG_LEN + len(_TAG_TAIL)
+assert (_SIGNED_BODY - _BODY) % 8 == 0               # later fields keep their alignment
 
 
 class RunKeyError(ValueError):
@@ -58,9 +62,9 @@ def load_key(environ: dict | None = None) -> bytes | None:
 
 
 def _tag(key: bytes, topic: bytes, unsigned: bytes) -> bytes:
-    mac = hashlib.blake2b(topic, key=key, digest_size=32)
+    mac = hashlib.blake2b(topic, key=key, digest_size=TAG_BYTES)
     mac.update(unsigned)
-    return base64.urlsafe_b64encode(mac.digest())[:TAG_LEN]
+    return base64.urlsafe_b64encode(mac.digest())
 
 
 def sign(key: bytes, topic: str, unsigned: bytes) -> bytes:
@@ -68,13 +72,14 @@ def sign(key: bytes, topic: str, unsigned: bytes) -> bytes:
     it) with its tag in frame_id."""
     if unsigned[_HEAD:_BODY] != _EMPTY_FRAME:
         raise ValueError('only a JointState with an empty frame_id can be signed')
-    return (unsigned[:_HEAD] + _TAG_FRAME + _tag(key, topic.encode(), unsigned) + b'\x00'
+    return (unsigned[:_HEAD] + _TAG_FRAME + _tag(key, topic.encode(), unsigned) + _TAG_TAIL
             + unsigned[_BODY:])
 
 
 def verify(key: bytes, topic: str, raw: bytes) -> bool:
     """Whether ``raw`` carries a valid tag of ``key`` for ``topic``."""
-    if len(raw) < _SIGNED_BODY or raw[_HEAD:_HEAD + 4] != _TAG_FRAME or raw[_SIGNED_BODY - 1]:
+    if (len(raw) < _SIGNED_BODY or raw[_HEAD:_HEAD + 4] != _TAG_FRAME
+            or raw[_HEAD + 4 + TAG_LEN:_SIGNED_BODY] != _TAG_TAIL):
         return False
     unsigned = raw[:_HEAD] + _EMPTY_FRAME + raw[_SIGNED_BODY:]
     return hmac.compare_digest(_tag(key, topic.encode(), unsigned), raw[_HEAD + 4:_HEAD + 4 + TAG_LEN])
