@@ -79,7 +79,7 @@ def test_adaptive_estimates_stay_bounded_over_a_long_run():
 
 
 def test_paper_gains_at_100hz_on_the_sensor_chain_lose_stability():
-    """The hazard of DESIGN.md §3, measured: m̂ runs away and the torque sits on its limit."""
+    """The hazard of docs/design.md §3, measured: m̂ runs away and the torque sits on its limit."""
     s = load('experiment', overrides=None)
     from tsm_msgs_py.params import build
     from tsm_controller.config import ControllerConfig

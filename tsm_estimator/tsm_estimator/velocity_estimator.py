@@ -56,7 +56,7 @@ class TilliParams(ParamGroup):
 
 
 class TilliMontanariEstimator:
-    """Low-noise estimator (Tilli & Montanari), wiring of DESIGN.md §2.
+    """Low-noise estimator (Tilli & Montanari), wiring of docs/design.md §2.
 
         e = x_enc − x̂,  ω_fast = K·DZ(e),  ω_slow = ω̂/(τs + 1),  ω̂ = ω_fast + ω_slow,
         ẋ̂ = ω̂,  α̂ = ω̇_slow = ω_fast/τ

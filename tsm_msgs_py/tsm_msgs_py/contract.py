@@ -1,4 +1,4 @@
-"""The topic contract of the TSM node graph (DESIGN.md §5): names, types, QoS, layouts.
+"""The topic contract of the TSM node graph (docs/design.md §5): names, types, QoS, layouts.
 
 Every node, tool and test takes topic names, message layouts and converters from here.
 Message classes are imported lazily so the cores can import this module without a ROS

@@ -10,7 +10,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-# The paper's Table I and §V numbers (DESIGN.md §4), by scenario, trial = seed 1..5.
+# The paper's Table I and §V numbers (docs/design.md §4), by scenario, trial = seed 1..5.
 PAPER_TRIALS = {
     'experiment': (2.1977e-4, 1.1921e-4, 2.5114e-4, 2.3282e-4, 1.6461e-4),
     'experiment-varied': (2.7876e-4, 2.1214e-4, 2.8328e-4, 2.9655e-4, 3.3967e-4),
