@@ -69,11 +69,26 @@ def wait_recording(proc: subprocess.Popen, bag: Path, size: int, timeout: float 
     assert proc.poll() is None, proc.communicate()
 
 
-def kill_node(proc: subprocess.Popen, module: str) -> None:
-    """SIGKILL the launcher's child whose command line names ``module``."""
+def node_pid(proc: subprocess.Popen, module: str) -> int:
+    """The pid of the launcher's child whose command line names ``module``."""
     pids = [pid for pid, cmd in children(proc.pid).items() if module in cmd]
     assert pids, f'no {module} under the launcher'
-    os.kill(pids[0], signal.SIGKILL)
+    return pids[0]
+
+
+def kill_node(proc: subprocess.Popen, module: str) -> None:
+    """SIGKILL the launcher's child whose command line names ``module``."""
+    os.kill(node_pid(proc, module), signal.SIGKILL)
+
+
+def hold_node_then_stop(proc: subprocess.Popen, module: str, *, held: float, after: float) -> None:
+    """SIGSTOP a node for ``held`` s, SIGCONT it, wait ``after`` s, then SIGINT the launcher."""
+    pid = node_pid(proc, module)
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(held)
+    os.kill(pid, signal.SIGCONT)
+    time.sleep(after)
+    proc.send_signal(signal.SIGINT)
 
 
 def run_until(bag: Path, cwd: Path, *args: str, size: int,

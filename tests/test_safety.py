@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
-from graph_helpers import kill_node, run_beside, run_until, shared_domain_env
+from graph_helpers import hold_node_then_stop, kill_node, run_beside, run_until, shared_domain_env
 from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import read_series
 from tsm_tools.launch import run_graph
@@ -100,21 +100,10 @@ def test_malformed_messages_are_rejected_and_change_nothing(tmp_path):
 def test_frozen_estimator_backlog_never_reaches_the_control_law(tmp_path):
     """Realtime: the estimator held 2 s (SIGSTOP) answers the queued samples in a burst on
     SIGCONT; the controller acts on none of them, and its events are stamped in order."""
-    import signal
-    import time
-    from graph_helpers import children
-
-    def freeze(p):
-        pid = next(pid for pid, cmd in children(p.pid).items() if 'estimator_node' in cmd)
-        os.kill(pid, signal.SIGSTOP)
-        time.sleep(2.0)
-        os.kill(pid, signal.SIGCONT)
-        # Reliable delivery repairs what the stopped reader missed before it hands on
-        # anything newer: the backlog can take a few seconds to arrive.
-        time.sleep(6.0)
-        p.send_signal(signal.SIGINT)
-
     bag = tmp_path / 'frozen'
+    # Reliable delivery repairs what the stopped reader missed before it hands on
+    # anything newer: the backlog can take a few seconds to arrive.
+    freeze = functools.partial(hold_node_then_stop, module='estimator_node', held=2.0, after=6.0)
     proc, err = run_until(bag, tmp_path, '--mode', 'realtime', size=300_000, then=freeze)
     assert proc.returncode == 130, err
     s = read_series(bag, [c.ESTIMATE, c.REFERENCE, c.COMMAND, c.ENCODERS])
@@ -139,20 +128,9 @@ def test_lockstep_run_resumes_after_an_estimator_stall_longer_than_the_stamp_lea
     """The estimator held 3 s in lockstep: the controller trips and answers every sample
     with zero torque, so the plant runs on, past STAMP_LEAD; once the estimator runs
     again, the controller acts on none of the samples it missed and control resumes."""
-    import signal
-    import time
-    from graph_helpers import children
     params = tmp_path / 'fast.yaml'
     params.write_text('tsm_plant:\n  ros__parameters:\n    command_timeout: 0.2\n')
-
-    def stall(p):
-        pid = next(pid for pid, cmd in children(p.pid).items() if 'estimator_node' in cmd)
-        os.kill(pid, signal.SIGSTOP)
-        time.sleep(3.0)
-        os.kill(pid, signal.SIGCONT)
-        time.sleep(4.0)
-        p.send_signal(signal.SIGINT)
-
+    stall = functools.partial(hold_node_then_stop, module='estimator_node', held=3.0, after=4.0)
     bag = tmp_path / 'stalled'
     proc, err = run_until(bag, tmp_path, '--params', str(params), size=300_000, then=stall)
     assert proc.returncode == 130, err

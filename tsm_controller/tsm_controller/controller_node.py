@@ -27,7 +27,7 @@ from tsm_estimator.velocity_estimator import Estimate
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.node_support import (
     EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,
-    declare_peers, main_for, run_key, stamp_horizon)
+    declare_peers, main_for, run_key, stamp_horizon, wall_extrapolated)
 from tsm_controller.watchdog import WatchdogParams
 
 
@@ -103,8 +103,7 @@ class ControllerNode(TsmNode):
         no command, since any stamp after the last sample answered may be one the plant
         never publishes; the plant's own ``command_max_age`` is the safe state there (a rig
         driver's must be too)."""
-        first = not self.tripped
-        if first:
+        if not self.tripped:
             self.tripped = True
             self.previous, self.paced = None, 0
             self.trips += 1
@@ -123,9 +122,7 @@ class ControllerNode(TsmNode):
         """The newest sim time this node knows: its /clock, or its last estimate plus wall time since."""
         if self.sim_time:
             return self.clock.ns          # kept by on_clock, at every /clock update
-        if self.last_ns is None:
-            return 0
-        return self.last_ns + int((now - self.last_wall) * 1e9)
+        return wall_extrapolated(self.last_ns, self.last_wall, now)
 
     def reconfigure(self, config: ControllerConfig) -> None:
         """New gains take effect on the next sample; adaptive states are kept (kind is
@@ -159,7 +156,7 @@ class ControllerNode(TsmNode):
             self.paced += 1
         else:
             self.paced = 0
-        due = self.last_ns + int((now - self.last_wall) * 1e9)
+        due = wall_extrapolated(self.last_ns, self.last_wall, now)
         return ns < due - n * self.period_ns and self.paced < c.STAMP_RESYNC
 
     def on_estimate(self, raw: bytes) -> None:

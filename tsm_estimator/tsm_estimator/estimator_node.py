@@ -14,7 +14,7 @@ from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.node_support import (
     EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode,
-    declare_peers, main_for, run_key, stamp_horizon)
+    declare_peers, main_for, run_key, stamp_horizon, wall_extrapolated)
 
 
 class EstimatorNode(TsmNode):
@@ -45,17 +45,12 @@ class EstimatorNode(TsmNode):
             est.reconfigure(getattr(config, config.kind))
         self.config = config
 
-    def known_ns(self) -> int:
-        """The newest sim time this node can be sure of: its last sample plus the wall time
-        since (in lockstep too: sim time runs no slower than the samples it gets, and
-        reading the /clock would cost more than the rest of the check)."""
-        if self.last is None:
-            return 0
-        return self.last[0] + int((time.monotonic() - self.last_wall) * 1e9)
-
     def on_encoders(self, raw: bytes) -> None:
         t_last = self.last[0] if self.last else None
-        known = self.known_ns()
+        # The newest sim time known, in lockstep too (reading the /clock would cost more
+        # than the rest of the check).
+        now = time.monotonic()
+        known = wall_extrapolated(t_last, self.last_wall, now)
         got = self.guard.read(raw, c.ENCODER_NAMES, ('position',), report_ns=t_last or 0,
                               after_ns=t_last, until_ns=stamp_horizon(t_last, known, self.period_ns))
         if got is None:
@@ -67,8 +62,7 @@ class EstimatorNode(TsmNode):
             if abs(x_a - a_last) > reach or abs(x_j - j_last) > reach:
                 self.guard.reject('jump', f'encoder jump larger than {reach:.4g} rad in one sample', t_last)
                 return
-        self.last = (ns, x_a, x_j)
-        self.last_wall = time.monotonic()
+        self.last, self.last_wall = (ns, x_a, x_j), now
         a, j = self.actuator.update(x_a), self.joint.update(x_j)
         self.pub.publish(self.signer.joint_state(
             c.ESTIMATE, ns, c.ESTIMATE_NAMES, position=(a.position, j.position),

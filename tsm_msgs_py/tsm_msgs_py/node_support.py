@@ -569,6 +569,12 @@ class PlausibleClock:
         return True
 
 
+def wall_extrapolated(last_ns: int | None, last_wall: float, now: float) -> int:
+    """The sim time now, as a node without /clock can be sure of it: its last accepted
+    stamp plus the wall time since (sim time runs no slower than that); 0 before any."""
+    return 0 if last_ns is None else last_ns + int((now - last_wall) * 1e9)
+
+
 def stamp_horizon(last_ns: int | None, clock_ns: int, period_ns: int) -> int:
     """The latest input stamp a node downstream of the plant can expect now.
 
