@@ -20,7 +20,7 @@ signed or checked.
 
 from __future__ import annotations
 
-import base64
+import binascii
 import hashlib
 import hmac
 import os
@@ -61,28 +61,45 @@ def load_key(environ: dict | None = None) -> bytes | None:
     return key
 
 
-def _tag(key: bytes, topic: bytes, unsigned: bytes) -> bytes:
-    mac = hashlib.blake2b(topic, key=key, digest_size=TAG_BYTES)
-    mac.update(unsigned)
-    return base64.urlsafe_b64encode(mac.digest())
+# Keyed states after the key block and the topic name, one per (key, topic): a tag then
+# costs one copy and one compression.
+_BASES: dict[tuple[bytes, str], 'hashlib._Hash'] = {}
+_URLSAFE = bytes.maketrans(b'+/', b'-_')
+
+
+def _mac(key: bytes, topic: str) -> 'hashlib._Hash':
+    base = _BASES.get((key, topic))
+    if base is None:
+        if len(_BASES) > 256:          # keys of many runs in one process (tests): start over
+            _BASES.clear()
+        base = _BASES[key, topic] = hashlib.blake2b(topic.encode(), key=key, digest_size=TAG_BYTES)
+    return base.copy()
+
+
+def _b64(mac: 'hashlib._Hash') -> bytes:
+    return binascii.b2a_base64(mac.digest(), newline=False).translate(_URLSAFE)
 
 
 def sign(key: bytes, topic: str, unsigned: bytes) -> bytes:
     """``unsigned`` (a JointState with an empty frame_id, as cdr.encode_joint_state makes
     it) with its tag in frame_id."""
-    if unsigned[_HEAD:_BODY] != _EMPTY_FRAME:
+    if not unsigned.startswith(_EMPTY_FRAME, _HEAD):
         raise ValueError('only a JointState with an empty frame_id can be signed')
-    return (unsigned[:_HEAD] + _TAG_FRAME + _tag(key, topic.encode(), unsigned) + _TAG_TAIL
-            + unsigned[_BODY:])
+    mac = _mac(key, topic)
+    mac.update(unsigned)
+    return b''.join((unsigned[:_HEAD], _TAG_FRAME, _b64(mac), _TAG_TAIL, unsigned[_BODY:]))
 
 
 def verify(key: bytes, topic: str, raw: bytes) -> bool:
     """Whether ``raw`` carries a valid tag of ``key`` for ``topic``."""
-    if (len(raw) < _SIGNED_BODY or raw[_HEAD:_HEAD + 4] != _TAG_FRAME
-            or raw[_HEAD + 4 + TAG_LEN:_SIGNED_BODY] != _TAG_TAIL):
+    if (len(raw) < _SIGNED_BODY or not raw.startswith(_TAG_FRAME, _HEAD)
+            or not raw.startswith(_TAG_TAIL, _HEAD + 4 + TAG_LEN)):
         return False
-    unsigned = raw[:_HEAD] + _EMPTY_FRAME + raw[_SIGNED_BODY:]
-    return hmac.compare_digest(_tag(key, topic.encode(), unsigned), raw[_HEAD + 4:_HEAD + 4 + TAG_LEN])
+    mac = _mac(key, topic)          # over the unsigned form, fed in pieces
+    mac.update(raw[:_HEAD])
+    mac.update(_EMPTY_FRAME)
+    mac.update(raw[_SIGNED_BODY:])
+    return hmac.compare_digest(_b64(mac), raw[_HEAD + 4:_HEAD + 4 + TAG_LEN])
 
 
 def unsigned(raw: bytes) -> bytes:
