@@ -1,7 +1,7 @@
 # The two set-up commands of the README: `make demo` and `make test`.
 VENV    := .venv
 PY      := $(VENV)/bin/python
-PKGS    := tsm_msgs_py tsm_plant tsm_estimator tsm_controller tsm_tools
+PKGS    := tsm_msgs_py tsm_model tsm_plant tsm_estimator tsm_controller tsm_tools
 STAMP   := $(VENV)/.installed
 PYTHON  ?= python3
 

@@ -1,6 +1,5 @@
-"""Sheath configuration: the capstan-law scale of the friction terms.
-
-    s_c(t) = (1 − e^(−μ·Θ(t))) / (1 − e^(−μ·Θ_0))
+"""Sheath configuration: the capstan-law scale s_c(t) of the friction terms
+(tsm_model.sensors.configuration_scale).
 
 ``fixed`` keeps Θ ≡ Θ_0. ``varied`` lets Θ wander smoothly inside [Θ_min, Θ_max]
 as a seeded sum of slow sinusoids, standing in for a surgeon moving the endoscope;
@@ -14,7 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tsm_model.engine import python
+from tsm_model.sensors import ConfigurationCoeffs, bend_angle, configuration_scale
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
+
+_scale, _theta = python(configuration_scale), python(bend_angle)
 
 
 @dataclass(frozen=True)
@@ -46,16 +49,12 @@ class SheathConfiguration:
         amp = rng.uniform(0.5, 1.0, k)
         self._tones = tuple(zip((2 * math.pi * self._freq).tolist(), self._phase.tolist(),
                                 (amp / amp.sum()).tolist()))
+        mid, half = 0.5 * (params.theta_max + params.theta_min), 0.5 * (params.theta_max - params.theta_min)
+        self.coeffs = ConfigurationCoeffs(params.mode == 'varied', params.mu, params.theta_0, self._norm, mid, half)
+        self.tones = np.array(self._tones, dtype=float).reshape(-1, 3)   # rows (ω_k, φ_k, a_k)
 
     def theta(self, t: float) -> float:
-        p = self.params
-        if p.mode == 'fixed':
-            return p.theta_0
-        w = sum(a * math.sin(om * t + ph) for om, ph, a in self._tones)
-        mid, half = 0.5 * (p.theta_max + p.theta_min), 0.5 * (p.theta_max - p.theta_min)
-        return mid + half * w
+        return _theta(self.coeffs, self._tones, t)
 
     def scale(self, t: float) -> float:
-        if self.params.mode == 'fixed':
-            return 1.0
-        return (1.0 - math.exp(-self.params.mu * self.theta(t))) / self._norm
+        return _scale(self.coeffs, self._tones, t)

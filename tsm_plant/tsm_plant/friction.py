@@ -1,15 +1,12 @@
-"""Dynamic friction of a tendon-sheath pair, eq. (1) of Do et al.
-
-    F   = k_x·φ·x_i + k_ζ·ζ + υ·ẋ_i + F_0
-    ζ̇   = ρ·(ẋ_i − σ·|ẋ_i|·|ζ|^(n−1)·ζ + (σ−1)·ẋ_i·|ζ|^n)
-    φ   = (e^(2ẋ_i) + tanh(x_i)·tanh(ẍ_i)) / (e^(2ẋ_i) + 1)
-"""
+"""Parameters of the tendon-sheath friction, eq. (1) of Do et al.; the equations are in
+tsm_model.friction."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from tsm_model import friction as model
+from tsm_model.friction import FrictionCoeffs, shape_factor  # noqa: F401  (re-exported)
 from tsm_msgs_py.params import ParamGroup, spec
 
 
@@ -25,22 +22,17 @@ class FrictionParams(ParamGroup):
     upsilon: float = spec(0.02686, doc='viscous coefficient [N·s/rad]')
     F_0: float = spec(0.0099, doc='friction offset [N]')
 
-
-def shape_factor(x: float, xd: float, xdd: float) -> float:
-    """φ of eq. (1), overflow-safe: φ = s + tanh(x)·tanh(ẍ)·(1 − s), s = (1 + tanh ẋ)/2."""
-    s = 0.5 * (1.0 + math.tanh(xd))
-    return s + math.tanh(x) * math.tanh(xdd) * (1.0 - s)
-
-
-def zeta_rate(p: FrictionParams, zeta: float, xd: float) -> float:
-    """ζ̇ of eq. (1)."""
-    az = abs(zeta)
-    azn1 = az ** (p.n - 1.0)
-    return p.rho * (xd - p.sigma * abs(xd) * azn1 * zeta + (p.sigma - 1.0) * xd * azn1 * az)
+    def coeffs(self) -> FrictionCoeffs:
+        """The coefficient tuple the model kernels take."""
+        return FrictionCoeffs(self.k_x, self.rho, self.n, self.sigma, self.k_zeta, self.upsilon, self.F_0)
 
 
 def friction_force(p: FrictionParams, x: float, xd: float, xdd: float, zeta: float,
                    scale: float = 1.0) -> float:
-    """F of eq. (1), its coefficients scaled by the sheath-configuration factor s_c."""
-    phi = shape_factor(x, xd, xdd)
-    return scale * (p.k_x * phi * x + p.k_zeta * zeta + p.upsilon * xd + p.F_0)
+    """F of eq. (1) (tsm_model.friction), from the parameter group."""
+    return model.friction_force(p.coeffs(), x, xd, xdd, zeta, scale)
+
+
+def zeta_rate(p: FrictionParams, zeta: float, xd: float) -> float:
+    """ζ̇ of eq. (1) (tsm_model.friction), from the parameter group."""
+    return model.zeta_rate(p.coeffs(), zeta, xd)

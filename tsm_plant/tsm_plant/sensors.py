@@ -7,7 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tsm_model.engine import python
+from tsm_model.sensors import encoder_count
 from tsm_msgs_py.params import ParamGroup, spec
+
+_count = python(encoder_count)
 
 
 @dataclass(frozen=True)
@@ -25,7 +29,7 @@ def encoder_resolution(params: SensorParams) -> float:
 
 
 class Encoder:
-    """Incremental encoder zeroed at start: count = floor((angle + φ_0)/Δx) − floor(φ_0/Δx).
+    """Incremental encoder zeroed at start (tsm_model.sensors.encoder_count).
 
     φ_0 ∈ [0, Δx) is where the grating sits under the read head at power-up: seeded
     (``random_phase``) or 0. It moves the count edges, never the count size Δx.
@@ -38,7 +42,7 @@ class Encoder:
         self._zero = math.floor(self.phase / self.resolution)
 
     def count(self, angle: float) -> int:
-        return math.floor((angle + self.phase) / self.resolution) - self._zero
+        return _count(angle, self.phase, self.resolution, self._zero)
 
     def read(self, angle: float) -> float:
         return self.count(angle) * self.resolution

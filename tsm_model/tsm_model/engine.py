@@ -1,0 +1,66 @@
+"""Two engines for one source: every model function runs interpreted or compiled.
+
+A model function is plain Python over floats, tuples and indexable state (lists or
+NumPy arrays), decorated with :func:`kernel`. Called as it is, it runs compiled by
+numba (nopython, no fastmath, so the float operations are those of the source and both
+engines give the same bits; compiled code is cached on disk beside the module).
+:func:`python` gives its interpreted twin, whose calls to other kernels are
+interpreted too. :func:`select` picks one by name (``compiled`` or ``python``).
+"""
+
+from __future__ import annotations
+
+import types
+from typing import Callable
+
+import numba
+
+ENGINES = ('compiled', 'python')
+
+_KERNELS: dict[str, numba.core.registry.CPUDispatcher] = {}    # qualified name -> dispatcher
+_TWINS: dict[str, Callable] = {}
+_GLOBALS: dict[int, dict] = {}      # id(module globals) -> the interpreted twins' globals
+
+
+def kernel(fn: Callable) -> Callable:
+    """Register ``fn`` as a model function; returns its compiled form (lazy, cached)."""
+    dispatcher = numba.njit(cache=True, fastmath=False, error_model='python')(fn)
+    _KERNELS[f'{fn.__module__}.{fn.__qualname__}'] = dispatcher
+    return dispatcher
+
+
+def _name(fn: Callable) -> str:
+    f = getattr(fn, 'py_func', fn)
+    return f'{f.__module__}.{f.__qualname__}'
+
+
+def python(fn: Callable) -> Callable:
+    """The interpreted twin of a kernel: the same source, run by CPython throughout."""
+    name = _name(fn)
+    if name in _TWINS:
+        return _TWINS[name]
+    if name not in _KERNELS:
+        raise ValueError(f'{name} is not a model kernel')
+    src = _KERNELS[name].py_func
+    g = _GLOBALS.get(id(src.__globals__))
+    fresh = g is None
+    if fresh:
+        g = _GLOBALS[id(src.__globals__)] = dict(src.__globals__)
+    twin = types.FunctionType(src.__code__, g, src.__name__, src.__defaults__, src.__closure__)
+    twin.__qualname__, twin.__doc__ = src.__qualname__, src.__doc__
+    _TWINS[name] = twin
+    if fresh:
+        # Every kernel this module's functions call, directly or through another module.
+        for key, value in list(g.items()):
+            if isinstance(value, numba.core.registry.CPUDispatcher) and _name(value) in _KERNELS:
+                g[key] = python(value)
+    return twin
+
+
+def select(fn: Callable, engine: str) -> Callable:
+    """``fn`` compiled (``compiled``) or interpreted (``python``)."""
+    if engine == 'compiled':
+        return _KERNELS[_name(fn)]
+    if engine == 'python':
+        return python(fn)
+    raise ValueError(f'engine must be one of {", ".join(ENGINES)} (got {engine!r})')
