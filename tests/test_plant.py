@@ -130,15 +130,19 @@ def test_rk4_converges_with_sub_step():
     assert abs(ys[0] - ys[1]) < 1e-6
 
 
-def test_inlined_dynamics_equal_the_friction_module():
+@pytest.mark.parametrize('engine', ['python', 'compiled'])
+def test_model_terms_are_eq_3_with_the_friction_of_eq_1(engine):
+    from tsm_model.engine import select
+    from tsm_model.plant import terms
+    from tsm_plant.plant import joint_coeffs
     rng = np.random.default_rng(0)
     params = build(PlantParams, {'joint.r_i': 0.02, 'environment.A_d': 0.2})
-    plant = TsmPlant(params)
     p = params
+    fn = select(terms, engine)
     k = p.joint.r_o / p.joint.r_i
     for _ in range(200):
         t, y, yd, z, a, u, s = rng.normal(size=7) * [5, 0.5, 1, 0.5, 3, 0.3, 0.2] + [5, 0, 0, 0, 0, 0, 1]
-        ydd, zd, f, t_o = plant._terms(t, y, yd, z, a, u, s)
+        ydd, zd, f, t_o = fn(p.friction.coeffs(), joint_coeffs(p), t, np.array([y, yd, z]), a, u, s)
         f_ref = friction_force(p.friction, k * y, k * yd, k * a, z, s)
         assert f == pytest.approx(f_ref, rel=1e-12, abs=1e-15)
         assert zd == pytest.approx(zeta_rate(p.friction, z, k * yd), rel=1e-12, abs=1e-15)

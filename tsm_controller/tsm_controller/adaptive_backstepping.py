@@ -1,4 +1,5 @@
-"""Adaptive backstepping control of the TSM joint, eq. (6)–(14) of Do et al.
+"""Adaptive backstepping control of the TSM joint, eq. (6)–(14) of Do et al.; the law
+itself is tsm_model.controllers.adaptive_backstepping.
 
     ξ_1 = y − y_r                                                   (6)
     ξ_2 = ẏ − ẏ_r + α_1·ξ_1,   ξ̇_1 = ξ_2 − α_1·ξ_1                (7), (8)
@@ -33,8 +34,13 @@ from dataclasses import dataclass
 
 from tsm_controller.base import Feedback
 from tsm_controller.reference import ReferenceSample
+from tsm_model import controllers as model
+from tsm_model.controllers import AdaptiveCoeffs
+from tsm_model.engine import python
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
-from tsm_plant.friction import shape_factor
+
+_law, _reset = python(model.adaptive_backstepping), python(model.adaptive_reset)
+_project_m, _project_d = python(model.project_m), python(model.project_d)
 
 _POS = {'low': 0.0, 'low_open': True}
 _NONNEG = {'low': 0.0}
@@ -66,6 +72,9 @@ class AdaptiveBacksteppingParams(ParamGroup):
     saturation_aware: bool = spec(False, doc='clip u to u_max and freeze m_hat, D_hat while clipped')
     u_max: float = spec(1.0, doc='torque limit the controller assumes [N·m]', **_POS)
 
+    def coeffs(self) -> AdaptiveCoeffs:
+        return AdaptiveCoeffs(*(getattr(self, f) for f in AdaptiveCoeffs._fields))
+
     def check(self) -> None:
         if self.m_min > self.m_max:
             raise ParameterError(
@@ -73,61 +82,53 @@ class AdaptiveBacksteppingParams(ParamGroup):
 
 
 class AdaptiveBackstepping:
-    """The paper's adaptive backstepping controller, eq. (10)–(14)."""
+    """The paper's adaptive backstepping controller, eq. (10)–(14) (tsm_model.controllers)."""
 
     def __init__(self, params: AdaptiveBacksteppingParams | None = None) -> None:
         self.params = params or AdaptiveBacksteppingParams()
+        self.coeffs = self.params.coeffs()
         self.reset()
 
     def reconfigure(self, params: AdaptiveBacksteppingParams) -> None:
-        self.params = params
+        self.params, self.coeffs = params, params.coeffs()
         # New bounds hold at once: the estimates are projected onto them.
-        self.m_hat, self.D_hat = self._project(self.m_hat), self._project_d(self.D_hat)
+        self.m_hat, self.D_hat = self.m_hat, self.D_hat
 
     def reset(self) -> None:
-        p = self.params
-        self.theta_hat = [0.0, 0.0, 0.0]
-        self.m_hat = self._project(p.m_hat_0)
-        self.D_hat = self._project_d(p.D_hat_0)
+        self._s = [0.0] * model.N_STATE
+        _reset(self.coeffs, self._s, self.params.m_hat_0, self.params.D_hat_0)
         self.saturated = False
-        self._last: dict[str, float] = {'xi_1': 0.0, 'xi_2': 0.0, 'u_bar': 0.0}
 
-    def _project(self, m_hat: float) -> float:
-        p = self.params
-        return min(max(m_hat, p.m_min), p.m_max) if p.projection else m_hat
+    @property
+    def theta_hat(self) -> list[float]:
+        return self._s[model.THETA:model.THETA + 3]
 
-    def _project_d(self, d_hat: float) -> float:
-        return min(max(d_hat, 0.0), self.params.D_max) if self.params.projection else d_hat
+    @theta_hat.setter
+    def theta_hat(self, values) -> None:
+        self._s[model.THETA:model.THETA + 3] = [float(v) for v in values]
+
+    @property
+    def m_hat(self) -> float:
+        return self._s[model.M_HAT]
+
+    @m_hat.setter
+    def m_hat(self, value: float) -> None:
+        self._s[model.M_HAT] = _project_m(self.coeffs, float(value))
+
+    @property
+    def D_hat(self) -> float:
+        return self._s[model.D_HAT]
+
+    @D_hat.setter
+    def D_hat(self, value: float) -> None:
+        self._s[model.D_HAT] = _project_d(self.coeffs, float(value))
 
     def update(self, reference: ReferenceSample, feedback: Feedback) -> float:
-        p = self.params
         j, a = feedback.joint, feedback.actuator
-        xi_1 = j.position - reference.position                                     # (6)
-        xi_2 = j.velocity - reference.velocity + p.alpha_1 * xi_1                   # (7)
-        xi_1_dot = xi_2 - p.alpha_1 * xi_1                                          # (8)
-        phi = (a.position * shape_factor(a.position, a.velocity, a.acceleration),
-               a.velocity, j.velocity)                                              # (5)
-        th = self.theta_hat
-        u_bar = (reference.acceleration - p.alpha_1 * xi_1_dot - xi_1 - p.alpha_2 * xi_2
-                 - (th[0] * phi[0] + th[1] * phi[1] + th[2] * phi[2]))              # (11)
-        smooth = math.tanh(xi_2 / p.epsilon)
-        u = (p.r_i / p.r_o) * (self.m_hat * u_bar - self.D_hat * smooth)           # (10)
-        self.saturated = p.saturation_aware and abs(u) > p.u_max
-        if self.saturated:
-            u = math.copysign(p.u_max, u)
-        dt = p.period
-        if abs(xi_2) > p.dead_zone:
-            self.theta_hat = [th[i] + dt * (p.k_theta * xi_2 * phi[i] - p.sigma_1 * th[i])
-                              for i in range(3)]                                    # (12)
-            if not self.saturated:
-                self.m_hat = self._project(
-                    self.m_hat + dt * (-p.k_m * xi_2 * u_bar - p.sigma_2 * self.m_hat))  # (13)
-                self.D_hat = self._project_d(
-                    self.D_hat + dt * (p.k_D * xi_2 * smooth - p.sigma_3 * self.D_hat))  # (14)
-        self._last = {'xi_1': xi_1, 'xi_2': xi_2, 'u_bar': u_bar}
+        u, self.saturated = _law(self.coeffs, self._s, reference.position, reference.velocity,
+                                 reference.acceleration, a.position, a.velocity, a.acceleration,
+                                 j.position, j.velocity)
         return u
 
     def diagnostics(self) -> dict[str, float]:
-        th = self.theta_hat
-        return {'theta_hat_1': th[0], 'theta_hat_2': th[1], 'theta_hat_3': th[2],
-                'm_hat': self.m_hat, 'D_hat': self.D_hat, **self._last}
+        return dict(zip(model.AB_DIAGNOSTICS, self._s))

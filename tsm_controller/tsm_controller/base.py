@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from tsm_controller.reference import ReferenceSample
-from tsm_estimator.velocity_estimator import Estimate
+from tsm_model.estimators import Estimate
 
 
 @dataclass(frozen=True)

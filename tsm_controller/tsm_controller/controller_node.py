@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from tsm_controller.base import Feedback
 from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
-from tsm_estimator.velocity_estimator import Estimate
+from tsm_model.estimators import Estimate
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.node_support import (
     EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,

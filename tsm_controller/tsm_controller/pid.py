@@ -12,7 +12,12 @@ from dataclasses import dataclass
 
 from tsm_controller.base import Feedback
 from tsm_controller.reference import ReferenceSample
+from tsm_model import controllers as model
+from tsm_model.controllers import PidCoeffs
+from tsm_model.engine import python
 from tsm_msgs_py.params import ParamGroup, spec
+
+_law = python(model.pid)
 
 
 @dataclass(frozen=True)
@@ -23,30 +28,33 @@ class PidParams(ParamGroup):
     kd: float = spec(0.02, low=0.0, doc='derivative gain [N·m·s/rad]')
     u_max: float = spec(1.0, low=0.0, low_open=True, doc='integrator clamp and output limit [N·m]')
 
+    def coeffs(self) -> PidCoeffs:
+        return PidCoeffs(self.period, self.kp, self.ki, self.kd, self.u_max)
+
 
 class Pid:
+    """The PID law of tsm_model.controllers.pid."""
+
     def __init__(self, params: PidParams | None = None) -> None:
         self.params = params or PidParams()
+        self.coeffs = self.params.coeffs()
         self.reset()
 
     def reconfigure(self, params: PidParams) -> None:
-        self.params = params
+        self.params, self.coeffs = params, params.coeffs()
 
     def reset(self) -> None:
-        self.integral = 0.0
-        self._error = 0.0
+        self._s = [0.0] * model.N_STATE
+        self.saturated = False
+
+    @property
+    def integral(self) -> float:
+        return self._s[model.INTEGRAL]
 
     def update(self, reference: ReferenceSample, feedback: Feedback) -> float:
-        p = self.params
-        e = reference.position - feedback.joint.position
-        de = reference.velocity - feedback.joint.velocity
-        self.integral += e * p.period
-        if p.ki > 0.0:
-            limit = p.u_max / p.ki
-            self.integral = max(-limit, min(limit, self.integral))
-        self._error = e
-        u = p.kp * e + p.ki * self.integral + p.kd * de
-        return max(-p.u_max, min(p.u_max, u))
+        u, self.saturated = _law(self.coeffs, self._s, reference.position, reference.velocity,
+                                 feedback.joint.position, feedback.joint.velocity)
+        return u
 
     def diagnostics(self) -> dict[str, float]:
-        return {'error': self._error, 'integral': self.integral}
+        return {'error': self._s[model.ERROR], 'integral': self._s[model.INTEGRAL]}
