@@ -57,4 +57,4 @@ class Pid:
         return u
 
     def diagnostics(self) -> dict[str, float]:
-        return {'error': self._s[model.ERROR], 'integral': self._s[model.INTEGRAL]}
+        return dict(zip(model.PID_DIAGNOSTICS, self._s))

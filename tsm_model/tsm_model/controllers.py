@@ -29,13 +29,15 @@ from tsm_model.friction import shape_factor
 
 ADAPTIVE_BACKSTEPPING, PID = 0, 1
 KINDS = ('adaptive_backstepping', 'pid')
-N_STATE = 8
-# Adaptive backstepping: Θ̂ (3), m̂, D̂*, and ξ_1, ξ_2, ū of the last update.
-THETA, M_HAT, D_HAT, XI_1, XI_2, U_BAR = 0, 3, 4, 5, 6, 7
-AB_DIAGNOSTICS = ('theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'm_hat', 'D_hat', 'xi_1', 'xi_2', 'u_bar')
-# PID: the integral and the last error.
-INTEGRAL, ERROR = 0, 1
-PID_DIAGNOSTICS = ('error', 'integral')
+N_STATE = 9
+# Adaptive backstepping: Θ̂ (3), m̂, D̂*, and ξ_1, ξ_2, ū and clipped (1.0/0.0) of the
+# last update.
+THETA, M_HAT, D_HAT, XI_1, XI_2, U_BAR, AB_CLIPPED = 0, 3, 4, 5, 6, 7, 8
+AB_DIAGNOSTICS = ('theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'm_hat', 'D_hat', 'xi_1', 'xi_2',
+                  'u_bar', 'saturated')
+# PID: the last error, the integral, clipped.
+ERROR, INTEGRAL, PID_CLIPPED = 0, 1, 2
+PID_DIAGNOSTICS = ('error', 'integral', 'saturated')
 DIAGNOSTICS = (AB_DIAGNOSTICS, PID_DIAGNOSTICS)
 
 
@@ -115,6 +117,7 @@ def adaptive_backstepping(p: AdaptiveCoeffs, s, y_r: float, yd_r: float, ydd_r: 
             s[M_HAT] = project_m(p, s[M_HAT] + dt * (-p.k_m * xi_2 * u_bar - p.sigma_2 * s[M_HAT]))  # (13)
             s[D_HAT] = project_d(p, s[D_HAT] + dt * (p.k_D * xi_2 * smooth - p.sigma_3 * s[D_HAT]))  # (14)
     s[XI_1], s[XI_2], s[U_BAR] = xi_1, xi_2, u_bar
+    s[AB_CLIPPED] = 1.0 if clipped else 0.0
     return u, clipped
 
 
@@ -135,4 +138,6 @@ def pid(p: PidCoeffs, s, y_r: float, yd_r: float, y: float, yd: float) -> tuple[
         s[INTEGRAL] = max(-limit, min(limit, s[INTEGRAL]))
     s[ERROR] = e
     u = p.kp * e + p.ki * s[INTEGRAL] + p.kd * de
-    return max(-p.u_max, min(p.u_max, u)), abs(u) > p.u_max
+    clipped = abs(u) > p.u_max
+    s[PID_CLIPPED] = 1.0 if clipped else 0.0
+    return max(-p.u_max, min(p.u_max, u)), clipped

@@ -50,11 +50,28 @@ def python(fn: Callable) -> Callable:
     twin.__qualname__, twin.__doc__ = src.__qualname__, src.__doc__
     _TWINS[name] = twin
     if fresh:
-        # Every kernel this module's functions call, directly or through another module.
+        # Every kernel this module's functions call, by name or as ``module.kernel``.
         for key, value in list(g.items()):
             if isinstance(value, numba.core.registry.CPUDispatcher) and _name(value) in _KERNELS:
                 g[key] = python(value)
+            elif isinstance(value, types.ModuleType) and any(
+                    k.startswith(value.__name__ + '.') for k in _KERNELS):
+                g[key] = _InterpretedModule(value)
     return twin
+
+
+class _InterpretedModule:
+    """A module as an interpreted kernel sees it: its kernels are their twins."""
+
+    def __init__(self, module: types.ModuleType) -> None:
+        self._module = module
+
+    def __getattr__(self, name: str):
+        value = getattr(self._module, name)
+        if isinstance(value, numba.core.registry.CPUDispatcher) and _name(value) in _KERNELS:
+            value = python(value)
+        setattr(self, name, value)      # looked up once
+        return value
 
 
 def select(fn: Callable, engine: str) -> Callable:

@@ -39,10 +39,12 @@ def smooth_step(height: float, rise: float, t: float) -> tuple[float, float, flo
     if t >= rise:
         return height, 0.0, 0.0
     s = t / rise
-    # Float exponents: pow() in both engines (numba expands integer powers into products).
+    # pow() with float exponents, squares as products: the same bits in both engines
+    # (numba expands integer powers, and LLVM turns pow(x, 2.0) into x·x).
+    s2 = s * s
     pos = height * (10 * s**3.0 - 15 * s**4.0 + 6 * s**5.0)
-    vel = height * (30 * s**2.0 - 60 * s**3.0 + 30 * s**4.0) / rise
-    acc = height * (60 * s - 180 * s**2.0 + 120 * s**3.0) / rise**2.0
+    vel = height * (30 * s2 - 60 * s**3.0 + 30 * s**4.0) / rise
+    acc = height * (60 * s - 180 * s2 + 120 * s**3.0) / (rise * rise)
     return pos, vel, acc
 
 

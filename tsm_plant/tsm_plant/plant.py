@@ -121,6 +121,15 @@ class TsmPlant:
         self._u = 0.0
         self._h = self.params.period / self.params.substeps
         self.reconfigure(self.params)
+        if engine == 'compiled':
+            self._warm()
+
+    def _warm(self) -> None:
+        """Compile (or load from the cache) the kernels now, not at the first sample."""
+        s, work = self._s.copy(), self._work.copy()
+        self._step(self._fr, self._jp, self.configuration.coeffs, self._tones, s, 0.0, 0.0,
+                   self._h, 1, 0.0, work)
+        self._terms(self._fr, self._jp, 0.0, s, 0.0, 0.0, 1.0)
 
     def reconfigure(self, params: PlantParams) -> None:
         """New friction, joint, environment or torque-limit values; state and time kept."""

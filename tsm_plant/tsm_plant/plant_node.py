@@ -37,7 +37,7 @@ class PlantNode(TsmNode):
         self.params = ParameterGroup(self, PlantParams, on_change=self.reconfigure).value
         self.run = ParameterGroup(self, PlantRunParams).value
         peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER])
-        self.plant = TsmPlant(self.params)
+        self.plant = TsmPlant(self.params, engine=self.run.engine)   # compiled: loaded before ready
         self.period_ns = c.sample_ns(1, self.params.period)
         self.samples = int(round(self.run.duration / self.params.period)) if self.run.duration else 0
         qos = c.qos_profile()

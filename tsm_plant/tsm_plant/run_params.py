@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from tsm_model.engine import ENGINES
 from tsm_msgs_py.params import ParamGroup, spec
 
 
 @dataclass(frozen=True)
 class PlantRunParams(ParamGroup):
     mode: str = spec('lockstep', choices=('lockstep', 'realtime'), doc='time mode')
+    engine: str = spec('compiled', choices=ENGINES, read_only=True,
+                       doc='model kernels: compiled (numba) or python (interpreted)')
     duration: float = spec(0.0, low=0.0, doc='run length [s] (0: until stopped)')
     progress_every: int = spec(100, low=0, doc='print a progress line every N samples (0: never)')
     command_timeout: float = spec(1.0, low=0.0, doc='lockstep: wall seconds to wait for a command '

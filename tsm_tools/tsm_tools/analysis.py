@@ -44,8 +44,9 @@ class BagReport:
     rmse_encoder: float
     max_abs_error: float
     rms_torque: float
-    saturations: int
+    saturations: int                 # commands the plant clipped to its u_max
     late_commands: int | None
+    saturated_controller: int | None = None   # commands the control law clipped (None: not recorded)
     estimators: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -63,7 +64,11 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
     err_enc = data['y_enc'] - data['y_r']
     period = float(np.median(np.diff(data['t']))) if data['t'].size > 1 else 0.0
     cmd = read_series(bag, [c.COMMAND], scanned=scanned)[c.COMMAND]
-    saturations, late = 0, None
+    saturations, late, clipped = 0, None, None
+    if scanned.count(c.CONTROLLER_STATE):
+        ctl = read_series(bag, [c.CONTROLLER_STATE], scanned=scanned)[c.CONTROLLER_STATE]
+        if 'saturated' in ctl.names:
+            clipped = int(np.count_nonzero(ctl.column('position', 'saturated')))
     if scanned.count(c.PLANT_STATE):
         state = read_series(bag, [c.PLANT_STATE], scanned=scanned)[c.PLANT_STATE]
         saturations = int(state.column('position', 'saturations')[-1])
@@ -77,7 +82,7 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         mse_truth=mse(data['y'], data['y_r']), rmse_encoder=float(np.sqrt(np.mean(err_enc ** 2))),
         max_abs_error=float(np.max(np.abs(err_enc))),
         rms_torque=float(np.sqrt(np.mean(cmd.column('effort', 'actuator') ** 2))),
-        saturations=saturations, late_commands=late)
+        saturations=saturations, late_commands=late, saturated_controller=clipped)
     if estimators:
         if period <= 0:
             raise BagError(f'{bag}: too few samples to re-estimate')
@@ -130,7 +135,7 @@ def compare_estimators(bag: Path, kinds: Sequence[str], *, period: float, scanne
 def group_table(reports: Sequence[BagReport]) -> list[str]:
     """The Table I analogue: one row per bag, a mean ± spread row per scenario, the paper beside."""
     lines = [f"{'scenario':24s} {'seed':>4s} {'MSE encoder':>12s} {'MSE truth':>11s} {'max |e|':>9s} "
-             f"{'RMS u':>8s} {'sat':>4s} {'late':>5s}   {'paper (trial = seed)':>20s}"]
+             f"{'RMS u':>8s} {'sat':>4s} {'clip':>4s} {'late':>5s}   {'paper (trial = seed)':>20s}"]
     by: dict[str, list[BagReport]] = {}
     for r in reports:
         by.setdefault(r.scenario, []).append(r)
@@ -140,8 +145,9 @@ def group_table(reports: Sequence[BagReport]) -> list[str]:
             trial = _int(r.seed)
             ref = paper[trial - 1] if 1 <= trial <= len(paper) else (paper[0] if len(paper) == 1 else None)
             late = '-' if r.late_commands is None else str(r.late_commands)
+            clip = '-' if r.saturated_controller is None else str(r.saturated_controller)
             lines.append(f'{scen:24s} {r.seed:>4s} {r.mse_encoder:12.4e} {r.mse_truth:11.4e} '
-                         f'{r.max_abs_error:9.4f} {r.rms_torque:8.4f} {r.saturations:4d} {late:>5s}   '
+                         f'{r.max_abs_error:9.4f} {r.rms_torque:8.4f} {r.saturations:4d} {clip:>4s} {late:>5s}   '
                          f"{'' if ref is None else f'{ref:.4e}':>20s}")
         vals = np.array([r.mse_encoder for r in rows])
         spread = float(np.std(vals, ddof=1)) if vals.size > 1 else 0.0

@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from tsm_model.engine import ENGINES
 from tsm_msgs_py.params import ParameterError
 from tsm_plant.plant import PlantFault
 from tsm_tools.cli import CliError, run
@@ -26,6 +27,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, help='seed of sensor noise, encoder phase and configuration path')
     p.add_argument('--json', action='store_true', help='print one JSON object instead of text')
     p.add_argument('--csv', type=Path, help='write the time series to this CSV file')
+    p.add_argument('--engine', choices=ENGINES, default='compiled',
+                   help='model kernels: compiled (numba, default) or python (interpreted); same results')
     return p
 
 
@@ -51,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.seed < 0:
                 raise CliError(f'--seed must be >= 0 (got {args.seed})')
             scenario = scenario.with_seed(args.seed)
-        result = simulate(scenario, duration=args.duration)
+        result = simulate(scenario, duration=args.duration, engine=args.engine)
         if args.csv:
             write_csv(result, args.csv)
         summary = {**result.summary(), 'paper_mse': scenario.sim.paper_mse or None}
@@ -60,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         print(f"scenario {result.scenario}: {scenario.sim.description}")
         print(f"  {result.duration_s:g} s, {summary['samples']} samples, seed {result.seed}, "
-              f"{result.saturations} saturated commands")
+              f"saturated commands: {result.saturated_controller} by the controller, "
+              f"{result.saturations} by the plant")
         print(f'  MSE joint encoder vs reference: {result.mse_encoder:.4e} rad²')
         print(f'  MSE true joint vs reference:    {result.mse_truth:.4e} rad²')
         if scenario.sim.paper_mse:

@@ -1,27 +1,60 @@
-"""Offline simulator: the whole loop in one process, no ROS.
+"""Offline simulator: whole closed-loop trials in one process, no ROS.
 
-One step k, the same order the node graph uses:
-plant samples at t_k → estimators update → controller computes u_k → plant integrates
-[t_k, t_k + T) with u_k held.
+Each trial is one call of the model's loop kernel (tsm_model.loop.trial), in the order
+the node graph uses: plant samples at t_k → estimators update → controller computes u_k
+→ plant integrates [t_k, t_k + T) with u_k held.
+
+- :func:`simulate_batch` runs N trials (distinct parameters and seeds), compiled by
+  default, on one or more worker processes, and returns per-trial metrics and, on
+  request, the time series.
+- :func:`simulate` runs one trial with its time series (what ``tsm-sim`` prints).
+
+Engines (tsm_model.engine): ``compiled`` (numba) or ``python`` (the same kernels,
+interpreted); both give the same bits.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
-from tsm_controller.base import Feedback
-from tsm_controller.config import make_controller
-from tsm_controller.reference import Reference
-from tsm_estimator.config import make_estimator
-from tsm_estimator.velocity_estimator import Estimate
-from tsm_plant.plant import TsmPlant
+from tsm_model import controllers, estimators, loop
+from tsm_model.engine import ENGINES, select
+from tsm_model.plant import N_STATE, N_WORK
+from tsm_plant.plant import PlantFault, TsmPlant
 from tsm_tools.analysis import mse
 from tsm_tools.scenarios import Scenario
 
-COLUMNS = ('t', 'y_r', 'yd_r', 'y_enc', 'x_enc', 'y', 'yd', 'x', 'xd', 'zeta', 'scale',
-           'yd_hat', 'xd_hat', 'u', 'u_applied')
+COLUMNS = loop.COLUMNS
+
+
+@dataclass
+class TrialResult:
+    """Metrics of one trial (and its series when asked for)."""
+
+    scenario: str
+    seed: int
+    controller: str
+    samples: int
+    duration_s: float
+    status: str                      # 'ok', 'unstable' or 'non-finite command'
+    mse_encoder: float
+    mse_truth: float
+    max_abs_error_encoder: float
+    max_abs_error_truth: float
+    rms_torque: float
+    saturated_controller: int        # commands the control law itself clipped to its u_max
+    saturated_plant: int             # commands the plant clipped to its u_max
+    data: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def metrics(self) -> dict[str, float | int | str]:
+        return {k: v for k, v in self.__dict__.items() if k not in ('data', 'diagnostics')}
 
 
 @dataclass
@@ -31,7 +64,8 @@ class SimResult:
     seed: int
     data: dict[str, np.ndarray]
     diagnostics: dict[str, np.ndarray]
-    saturations: int
+    saturations: int                 # plant side
+    saturated_controller: int = 0
 
     @property
     def mse_encoder(self) -> float:
@@ -44,36 +78,100 @@ class SimResult:
     def summary(self) -> dict[str, float | int | str]:
         return {'scenario': self.scenario, 'duration_s': self.duration_s, 'seed': self.seed,
                 'samples': int(self.data['t'].size), 'mse_encoder': self.mse_encoder,
-                'mse_truth': self.mse_truth, 'saturations': self.saturations}
+                'mse_truth': self.mse_truth, 'saturations': self.saturations,
+                'saturated_controller': self.saturated_controller}
 
 
-def simulate(scenario: Scenario, *, duration: float | None = None) -> SimResult:
-    """Run ``scenario`` for ``duration`` seconds (default: the scenario's)."""
+def _check_engine(engine: str) -> None:
+    if engine not in ENGINES:
+        raise ValueError(f'engine must be one of {", ".join(ENGINES)} (got {engine!r})')
+
+
+def loop_coeffs(scenario: Scenario) -> loop.LoopCoeffs:
+    """The estimator, controller and reference of ``scenario`` as the loop kernel takes them."""
+    ctl, est = scenario.controller, scenario.estimator
+    ab = ctl.adaptive_backstepping
+    return loop.LoopCoeffs(
+        period_ns=int(round(scenario.plant.period * 1e9)),
+        truth_feedback=scenario.sim.feedback == 'truth',
+        estimator_kind=estimators.KINDS.index(est.kind), estimator=getattr(est, est.kind).coeffs(),
+        controller_kind=controllers.KINDS.index(ctl.kind), adaptive=ab.coeffs(), pid=ctl.pid.coeffs(),
+        m_hat_0=ab.m_hat_0, D_hat_0=ab.D_hat_0, reference=ctl.reference.coeffs())
+
+
+def _buffers(engine: str, rows: int):
+    if engine == 'compiled':
+        return (np.zeros(N_STATE), np.zeros((N_WORK, N_STATE)), np.zeros(estimators.N_STATE),
+                np.zeros(estimators.N_STATE), np.zeros(controllers.N_STATE),
+                np.zeros((rows, loop.N_COLUMNS)))
+    return ([0.0] * N_STATE, [[0.0] * N_STATE for _ in range(N_WORK)], [0.0] * estimators.N_STATE,
+            [0.0] * estimators.N_STATE, [0.0] * controllers.N_STATE,
+            np.zeros((rows, loop.N_COLUMNS)))
+
+
+def run_trial(scenario: Scenario, duration: float | None = None, *, engine: str = 'compiled',
+              series: bool = False) -> TrialResult:
+    """One closed-loop trial of ``scenario`` (its own seed)."""
+    _check_engine(engine)
     duration = scenario.sim.duration if duration is None else duration
-    plant = TsmPlant(scenario.plant)
-    controller = make_controller(scenario.controller)
-    reference = Reference(scenario.controller.reference)
-    joint_est, actuator_est = make_estimator(scenario.estimator), make_estimator(scenario.estimator)
-    truth_feedback = scenario.sim.feedback == 'truth'
     n = int(round(duration / scenario.plant.period))
-    rows = np.empty((n, len(COLUMNS)))
-    diag: dict[str, list[float]] = {}
-    for k in range(n):
-        meas, tr = plant.measure(), plant.truth()
-        ref = reference.sample(tr.t)
-        if truth_feedback:
-            fb = Feedback(joint=Estimate(tr.y, tr.yd, tr.ydd), actuator=Estimate(tr.x, tr.xd, tr.xdd))
-        else:
-            fb = Feedback(joint=joint_est.update(meas.joint), actuator=actuator_est.update(meas.actuator))
-        u = controller.update(ref, fb)
-        for key, value in controller.diagnostics().items():
-            diag.setdefault(key, []).append(value)
-        rows[k] = (tr.t, ref.position, ref.velocity, meas.joint, meas.actuator, tr.y, tr.yd, tr.x,
-                   tr.xd, tr.zeta, tr.scale, fb.joint.velocity, fb.actuator.velocity, u,
-                   plant.saturate(u))
-        plant.step(u)
-    data = {c: rows[:, i] for i, c in enumerate(COLUMNS)}
-    return SimResult(scenario=scenario.name, duration_s=n * scenario.plant.period,
-                     seed=scenario.plant.seed, data=data,
-                     diagnostics={k: np.asarray(v) for k, v in diag.items()},
-                     saturations=plant.saturations)
+    plant = TsmPlant(scenario.plant, engine=engine)
+    tones = plant.configuration.tones if engine == 'compiled' else plant.configuration._tones
+    s, work, est_a, est_j, ctl, rows = _buffers(engine, n if series else 0)
+    status, done, e2_enc, e2, max_enc, max_e, u2, sat_ctl, sat_plant = select(loop.trial, engine)(
+        n, plant.coeffs(), loop_coeffs(scenario), tones, s, work, est_a, est_j, ctl, rows)
+    kind = scenario.controller.kind
+    result = TrialResult(
+        scenario=scenario.name, seed=scenario.plant.seed, controller=kind, samples=int(done),
+        duration_s=done * scenario.plant.period, status=loop.STATUS[status],
+        mse_encoder=e2_enc / done if done else math.nan, mse_truth=e2 / done if done else math.nan,
+        max_abs_error_encoder=float(max_enc), max_abs_error_truth=float(max_e),
+        rms_torque=math.sqrt(u2 / done) if done else math.nan,
+        saturated_controller=int(sat_ctl), saturated_plant=int(sat_plant))
+    if series:
+        rows = rows[:done]
+        result.data = {c: rows[:, i].copy() for i, c in enumerate(loop.COLUMNS)}
+        names = controllers.DIAGNOSTICS[controllers.KINDS.index(kind)]
+        result.diagnostics = {name: rows[:, len(loop.COLUMNS) + i].copy() for i, name in enumerate(names)}
+    return result
+
+
+def _run_chunk(args: tuple) -> list[TrialResult]:
+    scenarios, duration, engine, series = args
+    return [run_trial(s, duration, engine=engine, series=series) for s in scenarios]
+
+
+def simulate_batch(scenarios: Sequence[Scenario], *, duration: float | None = None,
+                   engine: str = 'compiled', series: bool = False, workers: int = 1,
+                   chunk: int = 50) -> list[TrialResult]:
+    """Run every scenario (each with its own parameters and seed) as one trial.
+
+    ``workers`` > 1 spreads chunks of ``chunk`` trials over that many processes; the
+    results come back in the order of ``scenarios`` and equal those of one worker.
+    """
+    _check_engine(engine)
+    if workers < 1:
+        raise ValueError(f'workers must be >= 1 (got {workers})')
+    if workers == 1 or len(scenarios) <= 1:
+        return _run_chunk((list(scenarios), duration, engine, series))
+    parts = [(list(scenarios[i:i + chunk]), duration, engine, series)
+             for i in range(0, len(scenarios), chunk)]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool:
+        return [r for part in pool.map(_run_chunk, parts) for r in part]
+
+
+def simulate(scenario: Scenario, *, duration: float | None = None,
+             engine: str = 'compiled') -> SimResult:
+    """Run ``scenario`` for ``duration`` seconds (default: the scenario's), with its series.
+
+    Raises :class:`PlantFault` when the trial ends on a non-finite command or state.
+    """
+    r = run_trial(scenario, duration, engine=engine, series=True)
+    if r.status != 'ok':
+        u = r.data['u'][-1]
+        if r.status == 'non-finite command':
+            raise PlantFault(f'non-finite torque command {float(u)!r}')
+        raise PlantFault(f'plant state became non-finite at t = {r.samples * scenario.plant.period:.3f} s')
+    return SimResult(scenario=scenario.name, duration_s=r.duration_s, seed=r.seed, data=r.data,
+                     diagnostics=r.diagnostics, saturations=r.saturated_plant,
+                     saturated_controller=r.saturated_controller)
