@@ -1,37 +1,83 @@
-"""Offline simulator speed: 20 s of the `experiment` scenario, as a real-time factor.
+"""Offline simulator speed: interpreted against compiled kernels, compile time, batch throughput.
 
-    .venv/bin/python benchmarks/sim_speed.py [--repeats N]
+    .venv/bin/python benchmarks/sim_speed.py [--repeats N] [--trials N]
 
-Goal: at least 100x real time. Prints one line per scenario and exits 0; this is a
-measurement, not a test.
+In one run, on this machine:
+- real-time factor (sim seconds per wall second) of one `experiment` trial, 20 s and
+  200 s, on one core, with the interpreted (`python`) and the compiled engine; goals:
+  compiled >= 2000x real time and >= 15x the interpreted path;
+- compile time of the loop kernels, cold (an empty numba cache) and warm (loaded from
+  the cache), each in a fresh process;
+- batch throughput (trials x sim seconds per wall second) of N trials of
+  `experiment-varied` with distinct seeds, on 1 and on 2 worker processes, pool start
+  included; goal: 2 cores >= 1.8x 1 core.
+A measurement, not a test.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 from tsm_tools.scenarios import load
-from tsm_tools.simulator import simulate
+from tsm_tools.simulator import run_trial, simulate_batch
+
+FIRST_TRIAL = ('import time; t0 = time.perf_counter(); '
+               'from tsm_tools.scenarios import load; from tsm_tools.simulator import run_trial; '
+               't1 = time.perf_counter(); run_trial(load("experiment"), 0.1); '
+               'print(time.perf_counter() - t1)')
+
+
+def factor(duration: float, engine: str, repeats: int) -> float:
+    scenario = load('experiment')
+    run_trial(scenario, 1.0, engine=engine)       # kernels loaded
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run_trial(scenario, duration, engine=engine)
+        times.append(time.perf_counter() - t0)
+    return duration / statistics.median(times)
+
+
+def first_call(cache: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    out = subprocess.run([sys.executable, '-c', FIRST_TRIAL], env=env, capture_output=True, text=True,
+                         check=True)
+    return float(out.stdout.split()[-1])
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--repeats', type=int, default=5)
-    ap.add_argument('--duration', type=float, default=20.0)
+    ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--trials', type=int, default=1000)
     args = ap.parse_args()
-    for name in ('experiment', 'experiment-varied', 'no-compensation', 'sim-1'):
-        scenario = load(name)
-        times = []
-        for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            simulate(scenario, duration=args.duration)
-            times.append(time.perf_counter() - t0)
-        best, med = min(times), statistics.median(times)
-        goal = '  (goal >= 100x)' if name == 'experiment' else ''
-        print(f'{name:18s} {args.duration:g} s simulated: best {best * 1e3:7.1f} ms, median {med * 1e3:7.1f} ms'
-              f' -> {args.duration / med:6.0f}x real time (median){goal}')
+    for duration in (20.0, 200.0):
+        py = factor(duration, 'python', args.repeats)
+        comp = factor(duration, 'compiled', args.repeats)
+        print(f'experiment {duration:5g} s, one trial: interpreted {py:6.0f}x real time, compiled '
+              f'{comp:6.0f}x real time (goal >= 2000x), {comp / py:5.1f}x the interpreted (goal >= 15x)',
+              flush=True)
+    with tempfile.TemporaryDirectory() as cache:
+        cold, warm = first_call(cache), first_call(cache)
+    print(f'first compiled trial in a fresh process: cold cache {cold:.2f} s (compiles), '
+          f'warm cache {warm:.2f} s (loads)', flush=True)
+    trials = [load('experiment-varied').with_seed(s) for s in range(args.trials)]
+    duration = trials[0].sim.duration
+    rates = {}
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        results = simulate_batch(trials, workers=workers)
+        wall = time.perf_counter() - t0
+        assert len(results) == args.trials and all(r.status == 'ok' for r in results)
+        rates[workers] = args.trials * duration / wall
+        print(f'batch: {args.trials} trials of experiment-varied ({duration:g} s each) on {workers} '
+              f'worker(s): {wall:.2f} s wall, {rates[workers]:.0f} trial-seconds per wall second', flush=True)
+    print(f'batch: 2 workers = {rates[2] / rates[1]:.2f}x 1 worker (goal >= 1.8x)')
     return 0
 
 

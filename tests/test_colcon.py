@@ -15,7 +15,7 @@ from tsm_tools.launch import Domain
 
 ROOT = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.executable).parent / 'colcon'
-PACKAGES = ('tsm_controller', 'tsm_estimator', 'tsm_msgs_py', 'tsm_plant', 'tsm_tools')
+PACKAGES = ('tsm_controller', 'tsm_estimator', 'tsm_model', 'tsm_msgs_py', 'tsm_plant', 'tsm_tools')
 NODES = {'tsm_plant': 'plant_node', 'tsm_estimator': 'estimator_node',
          'tsm_controller': 'controller_node', 'tsm_tools': 'recorder_node'}
 

@@ -196,6 +196,6 @@ def test_estimator_kind_change_mid_run_is_refused_and_the_node_keeps_estimating(
         assert node.actuator.params.K == 40.0 and node.joint.params.K == 40.0
         from tsm_estimator.velocity_estimator import TilliMontanariEstimator, TilliParams
         fresh = TilliMontanariEstimator(TilliParams(K=40.0))
-        assert (node.actuator._h, node.actuator._b) == (fresh._h, fresh._b)
+        assert node.actuator.coeffs == fresh.coeffs      # every derived constant rebuilt
     finally:
         node.destroy_node()

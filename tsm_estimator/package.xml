@@ -7,6 +7,7 @@
   <maintainer email="maintainers@tsm-control.org">TSM control stack maintainers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>tsm_msgs_py</exec_depend>
+  <exec_depend>tsm_model</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -156,7 +156,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, duration: float | None = No
         return _run_chunk((list(scenarios), duration, engine, series))
     parts = [(list(scenarios[i:i + chunk]), duration, engine, series)
              for i in range(0, len(scenarios), chunk)]
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context('spawn')) as pool:
+    # fork where there is one: the workers start with the kernels this process has loaded.
+    method = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method)) as pool:
         return [r for part in pool.map(_run_chunk, parts) for r in part]
 
 

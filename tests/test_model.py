@@ -1,0 +1,172 @@
+"""The model layer: one source, two engines with the same numbers, and who imports what."""
+
+from __future__ import annotations
+
+import ast
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tsm_model import loop
+from tsm_model.engine import kernel, python, select
+from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
+from tsm_tools.scenarios import available, load
+from tsm_tools.simulator import run_trial, simulate, simulate_batch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+VARIANTS = {
+    # Every reference shape, estimator and controller option the scenarios do not cover.
+    'step-pid-euler': {'tsm_controller': {'kind': 'pid', 'reference.kind': 'step', 'reference.rise_time': 0.8,
+                                          'pid.kp': 10.0, 'pid.ki': 10.0, 'pid.kd': 0.2},
+                       'tsm_estimator': {'kind': 'euler'}},
+    'multisine-lowpass-projection': {
+        'tsm_controller': {'reference.kind': 'multisine', 'reference.frequency': 0.3,
+                           'adaptive_backstepping.saturation_aware': True, 'adaptive_backstepping.u_max': 0.3,
+                           'adaptive_backstepping.projection': True, 'adaptive_backstepping.m_max': 0.05,
+                           'adaptive_backstepping.dead_zone': 0.001},
+        'tsm_estimator': {'kind': 'lowpass'}},
+}
+
+
+def scenario_with(tmp_path: Path, base: str, params: dict):
+    f = tmp_path / 'params.yaml'
+    f.write_text(yaml.safe_dump({node: {'ros__parameters': p} for node, p in params.items()}))
+    return load(base, overrides=f)
+
+
+def cases(tmp_path: Path):
+    out = {name: load(name) for name in available()}
+    for name, params in VARIANTS.items():
+        out[name] = scenario_with(tmp_path, 'experiment-varied', params)
+    return out
+
+
+def test_both_engines_give_the_same_numbers_on_every_scenario(tmp_path):
+    for name, scenario in cases(tmp_path).items():
+        a = run_trial(scenario, engine='python', series=True)
+        b = run_trial(scenario, engine='compiled', series=True)
+        assert a.status == b.status == 'ok', name
+        for metric in ('mse_encoder', 'mse_truth', 'rms_torque', 'max_abs_error_encoder'):
+            assert getattr(b, metric) == pytest.approx(getattr(a, metric), rel=1e-9, abs=0), (name, metric)
+        np.testing.assert_allclose(b.data['u'], a.data['u'], rtol=1e-9, atol=0, err_msg=name)
+        for column in a.data:
+            # In practice the bits are the same: no fastmath, and pow()/x·x written alike.
+            assert np.array_equal(a.data[column], b.data[column]), (name, column)
+        assert (a.saturated_controller, a.saturated_plant) == (b.saturated_controller, b.saturated_plant)
+
+
+def test_the_interpreted_twin_calls_only_interpreted_kernels():
+    twin = python(loop.trial)
+    assert type(twin).__name__ == 'function'
+    plant_module = twin.__globals__['plant']
+    assert type(plant_module.step).__name__ == 'function'
+    step_twin = plant_module.step
+    assert type(step_twin.__globals__['rk4']).__name__ == 'function'
+    assert type(step_twin.__globals__['terms']).__name__ == 'function'
+
+
+def test_engine_names_are_checked():
+    with pytest.raises(ValueError, match="engine must be one of compiled, python"):
+        select(loop.trial, 'fortran')
+    with pytest.raises(ValueError, match="engine must be one of compiled, python"):
+        run_trial(load('experiment'), 1.0, engine='gpu')
+    with pytest.raises(ValueError, match='is not a model kernel'):
+        python(math.sin)
+
+
+def test_a_new_kernel_runs_in_both_engines():
+    @kernel
+    def cube_plus(x: float, y: float) -> float:
+        return x * x * x + y
+
+    assert python(cube_plus)(1.5, 2.0) == cube_plus(1.5, 2.0) == 1.5 ** 3 + 2.0
+
+
+def test_the_plant_steps_alike_in_both_engines():
+    params = load('experiment-varied').plant
+    a, b = TsmPlant(params, engine='python'), TsmPlant(params, engine='compiled')
+    for k in range(300):
+        u = 0.3 * math.sin(0.05 * k)
+        a.step(u)
+        b.step(u)
+    assert a.truth() == b.truth()
+    assert a.measure().actuator == b.measure().actuator
+
+
+def test_simulate_keeps_its_numbers():
+    # tsm-sim's experiment figure in README ("Quick start"): 7.7362e-05 rad².
+    r = simulate(load('experiment'), duration=20.0)
+    assert f'{r.mse_encoder:.4e}' == '7.7362e-05'
+
+
+def test_batch_metrics_match_the_series():
+    r = run_trial(load('experiment-varied').with_seed(4), 10.0, series=True)
+    e = r.data['y_enc'] - r.data['y_r']
+    assert r.mse_encoder == pytest.approx(float(np.mean(e ** 2)), rel=1e-12)
+    assert r.mse_truth == pytest.approx(float(np.mean((r.data['y'] - r.data['y_r']) ** 2)), rel=1e-12)
+    assert r.max_abs_error_encoder == float(np.max(np.abs(e)))
+    assert r.rms_torque == pytest.approx(float(np.sqrt(np.mean(r.data['u_applied'] ** 2))), rel=1e-12)
+    assert r.samples == 1000 and r.duration_s == pytest.approx(10.0)
+
+
+def test_batch_on_two_workers_equals_one_and_seeds_differ():
+    trials = [load('experiment-varied').with_seed(s) for s in range(6)]
+    one = simulate_batch(trials, duration=3.0)
+    two = simulate_batch(trials, duration=3.0, workers=2, chunk=2)
+    assert [r.metrics() for r in one] == [r.metrics() for r in two]
+    assert [r.seed for r in two] == list(range(6))
+    assert len({r.mse_encoder for r in one}) == 6
+    with pytest.raises(ValueError, match='workers must be >= 1'):
+        simulate_batch(trials, workers=0)
+
+
+def test_controller_side_clipping_is_counted(tmp_path):
+    # The controller clips first, so the plant never sees a command beyond its limit.
+    s = scenario_with(tmp_path, 'no-compensation', {'tsm_controller': {
+        'pid.u_max': 0.05, 'pid.kp': 10.0}})
+    r = run_trial(s, 10.0)
+    assert r.saturated_controller > 100 and r.saturated_plant == 0
+
+
+def test_a_diverging_trial_is_a_status_not_a_crash(tmp_path):
+    stiff = scenario_with(tmp_path, 'experiment', {'tsm_plant': {'friction.rho': 1e9}})
+    r = run_trial(stiff, 5.0)
+    assert r.status == 'unstable' and 0 < r.samples < 500
+    with pytest.raises(PlantFault, match='plant state became non-finite at t = '):
+        simulate(stiff, duration=5.0)
+    huge = scenario_with(tmp_path, 'experiment', {'tsm_controller': {
+        'adaptive_backstepping.m_hat_0': 1e308, 'adaptive_backstepping.saturation_aware': False,
+        'adaptive_backstepping.projection': False}})
+    r = run_trial(huge, 1.0)
+    assert r.status == 'non-finite command' and r.samples == 1
+    with pytest.raises(PlantFault, match='non-finite torque command inf'):
+        simulate(huge, duration=1.0)
+
+
+def _imports(package: str) -> set[str]:
+    found = set()
+    for path in (ROOT / package / package).rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found.update(a.name.split('.')[0] for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                found.add(node.module.split('.')[0])
+    return found
+
+
+def test_who_imports_what():
+    tsm = {'tsm_plant', 'tsm_estimator', 'tsm_controller', 'tsm_tools', 'tsm_msgs_py', 'tsm_model'}
+    assert _imports('tsm_model') & (tsm | {'rclpy'}) == {'tsm_model'}
+    assert _imports('tsm_controller') & tsm == {'tsm_controller', 'tsm_model', 'tsm_msgs_py'}
+    assert _imports('tsm_estimator') & tsm == {'tsm_estimator', 'tsm_model', 'tsm_msgs_py'}
+    # And at run time, through everything they import:
+    code = ('import sys, tsm_controller.controller_node, tsm_estimator.estimator_node; '
+            'print(sorted(m for m in sys.modules if m.startswith(("tsm_plant", "tsm_tools"))))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == '[]'
