@@ -10,7 +10,10 @@ In one run, on this machine:
   the cache), each in a fresh process;
 - batch throughput (trials x sim seconds per wall second) of N trials of
   `experiment-varied` with distinct seeds, on 1 and on 2 worker processes, pool start
-  included; goal: 2 cores >= 1.8x 1 core.
+  included; goal: 2 cores >= 1.8x 1 core;
+- what the nodes pay, per sample: the plant's step, truth and measurement, and the
+  estimator's and the controller's update, interpreted and compiled; and the plant's
+  start-up in a fresh process (imports, then the kernels compiled or loaded).
 A measurement, not a test.
 """
 
@@ -23,10 +26,15 @@ import subprocess
 import sys
 import tempfile
 import time
+import timeit
 
 from tsm_tools.scenarios import load
 from tsm_tools.simulator import run_trial, simulate_batch
 
+PLANT_START = ('import sys, time; t0 = time.perf_counter(); '
+               'from tsm_plant.plant import PlantParams, TsmPlant; t1 = time.perf_counter(); '
+               'TsmPlant(PlantParams(), engine=sys.argv[1]); '
+               'print(t1 - t0, time.perf_counter() - t1)')
 FIRST_TRIAL = ('import time; t0 = time.perf_counter(); '
                'from tsm_tools.scenarios import load; from tsm_tools.simulator import run_trial; '
                't1 = time.perf_counter(); run_trial(load("experiment"), 0.1); '
@@ -44,11 +52,48 @@ def factor(duration: float, engine: str, repeats: int) -> float:
     return duration / statistics.median(times)
 
 
-def first_call(cache: str) -> float:
+def first_call(cache: str, code: str = FIRST_TRIAL, *args: str) -> list[float]:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    out = subprocess.run([sys.executable, '-c', FIRST_TRIAL], env=env, capture_output=True, text=True,
+    out = subprocess.run([sys.executable, '-c', code, *args], env=env, capture_output=True, text=True,
                          check=True)
-    return float(out.stdout.split()[-1])
+    return [float(x) for x in out.stdout.split()]
+
+
+def per_call_us(fn, n: int = 5000) -> float:
+    fn()
+    return timeit.timeit(fn, number=n) / n * 1e6
+
+
+def node_costs() -> None:
+    import numpy as np
+
+    from tsm_controller.adaptive_backstepping import AdaptiveBacksteppingParams
+    from tsm_estimator.velocity_estimator import TilliParams
+    from tsm_model import controllers, estimators
+    from tsm_model.engine import select
+    from tsm_plant.plant import PlantParams, TsmPlant
+    costs = {}
+    for engine in ('python', 'compiled'):
+        plant = TsmPlant(PlantParams(), engine=engine)
+        costs['plant step + truth + measurement', engine] = per_call_us(
+            lambda: (plant.step(0.1), plant.truth(), plant.measure()))
+        state = (lambda n: [0.0] * n) if engine == 'python' else np.zeros
+        tilli, s_e = select(estimators.tilli, engine), state(estimators.N_STATE)
+        tc = TilliParams().coeffs()
+        costs['estimator update (one channel)', engine] = per_call_us(lambda: tilli(tc, s_e, 0.1))
+        law, s_c = select(controllers.adaptive_backstepping, engine), state(controllers.N_STATE)
+        ac = AdaptiveBacksteppingParams().coeffs()
+        costs['adaptive backstepping update', engine] = per_call_us(
+            lambda: law(ac, s_c, 0.1, 0.2, 0.3, 0.1, 0.2, 0.3, 0.1, 0.2))
+    for what in dict.fromkeys(k for k, _ in costs):
+        print(f'node path, {what}: interpreted {costs[what, "python"]:6.1f} us, '
+              f'compiled {costs[what, "compiled"]:6.1f} us a sample', flush=True)
+    with tempfile.TemporaryDirectory() as cache:
+        for label, engine in (('interpreted', 'python'), ('compiled, cold cache', 'compiled'),
+                              ('compiled, warm cache', 'compiled')):
+            imports, ready = first_call(cache, PLANT_START, engine)
+            print(f'plant start-up in a fresh process, {label}: imports {imports:.2f} s, '
+                  f'kernels ready {ready:.2f} s later', flush=True)
 
 
 def main() -> int:
@@ -63,7 +108,7 @@ def main() -> int:
               f'{comp:6.0f}x real time (goal >= 2000x), {comp / py:5.1f}x the interpreted (goal >= 15x)',
               flush=True)
     with tempfile.TemporaryDirectory() as cache:
-        cold, warm = first_call(cache), first_call(cache)
+        (cold,), (warm,) = first_call(cache), first_call(cache)
     print(f'first compiled trial in a fresh process: cold cache {cold:.2f} s (compiles), '
           f'warm cache {warm:.2f} s (loads)', flush=True)
     trials = [load('experiment-varied').with_seed(s) for s in range(args.trials)]
@@ -77,7 +122,8 @@ def main() -> int:
         rates[workers] = args.trials * duration / wall
         print(f'batch: {args.trials} trials of experiment-varied ({duration:g} s each) on {workers} '
               f'worker(s): {wall:.2f} s wall, {rates[workers]:.0f} trial-seconds per wall second', flush=True)
-    print(f'batch: 2 workers = {rates[2] / rates[1]:.2f}x 1 worker (goal >= 1.8x)')
+    print(f'batch: 2 workers = {rates[2] / rates[1]:.2f}x 1 worker (goal >= 1.8x)', flush=True)
+    node_costs()
     return 0
 
 

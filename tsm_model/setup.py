@@ -16,5 +16,4 @@ setup(
     maintainer_email='maintainers@tsm-control.org',
     description='TSM model layer: the paper\'s equations written once, run interpreted or compiled (numba).',
     license='Apache-2.0',
-    entry_points={'console_scripts': ['tsm-model-warm = tsm_model.warm:main']},
 )

@@ -1,0 +1,75 @@
+"""The README's result tables against the current code (the compiled simulator is cheap).
+
+The bag table comes from lockstep graph runs (`make table`); the lockstep graph equals
+the simulator to 1e-9 (tests/test_graph.py), so each row is checked here by a simulator
+run with the same seed.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tsm_tools.scenarios import load
+from tsm_tools.simulator import simulate
+
+README = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
+
+
+def short(x: float) -> str:
+    """2.21e-5 as the README writes it."""
+    m, e = f'{x:.2e}'.split('e')
+    return f'{m}e{int(e)}'
+
+
+def section(title: str) -> str:
+    start = README.index(title)
+    return README[start:README.index('\n#', start + len(title))]
+
+
+def test_results_next_to_the_paper():
+    rows = re.findall(r'^\| (sim-\d|experiment|experiment-varied|no-compensation) \|[^|]+\| (\S+) \| (\S+) \|',
+                      section('### Results next to the paper\'s'), re.M)
+    assert len(rows) == 6
+    for name, truth, encoder in rows:
+        r = simulate(load(name))
+        assert (short(r.mse_truth), short(r.mse_encoder)) == (truth, encoder), name
+
+
+def test_no_compensation_ratio():
+    ratio = float(re.search(r'`no-compensation` is ([\d.]+)× worse than `experiment`', README).group(1))
+    pid, adaptive = simulate(load('no-compensation')).mse_encoder, simulate(load('experiment')).mse_encoder
+    assert f'{pid / adaptive:.1f}' == f'{ratio:.1f}'
+
+
+ROW = re.compile(r'^    (experiment|experiment-varied|no-compensation) +(\d+) +(\S+) +(\S+) +(\S+) +(\S+) +(\d+) +(\S+) +(\S+) ',
+                 re.M)
+
+
+@pytest.mark.parametrize('engine', ['compiled'])
+def test_the_table_from_bags(engine):
+    rows = ROW.findall(section('### The paper\'s experiment table from bags'))
+    assert len(rows) == 11
+    for name, seed, mse_enc, mse_true, max_e, rms_u, sat, clip, _late in rows:
+        r = simulate(load(name).with_seed(int(seed)), duration=20.0, engine=engine)
+        e = r.data['y_enc'] - r.data['y_r']
+        got = (f'{r.mse_encoder:.4e}', f'{r.mse_truth:.4e}', f'{np.max(np.abs(e)):.4f}',
+               f'{np.sqrt(np.mean(r.data["u"] ** 2)):.4f}', str(r.saturations), str(r.saturated_controller))
+        assert got == (mse_enc, mse_true, max_e, rms_u, sat, clip), (name, seed)
+
+
+def test_the_settling_and_high_gain_pid_figures(tmp_path):
+    text = section('### Results next to the paper\'s')
+    late = re.search(r'sim-1 gives\s+(\S+), sim-2 (\S+), sim-3 ([\d.e-]+?)\.\s', text).groups()
+    for name, figure in zip(('sim-1', 'sim-2', 'sim-3'), late):
+        r = simulate(load(name))
+        m = r.data['t'] >= 20.0
+        assert f"{float(np.mean((r.data['y'][m] - r.data['y_r'][m]) ** 2)):.1e}".replace('e-0', 'e-') == figure
+    gains = re.search(r'\(kp=10, ki=10, kd=0.2 gives (\S+)\)', text).group(1)
+    f = tmp_path / 'pid.yaml'
+    f.write_text('tsm_controller:\n  ros__parameters:\n    pid.kp: 10.0\n    pid.ki: 10.0\n    pid.kd: 0.2\n')
+    r = simulate(load('no-compensation', overrides=f))
+    assert f'{r.mse_encoder:.1e}'.replace('e-0', 'e-') == gains
