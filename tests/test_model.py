@@ -170,3 +170,29 @@ def test_who_imports_what():
             'print(sorted(m for m in sys.modules if m.startswith(("tsm_plant", "tsm_tools"))))')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == '[]'
+
+
+@pytest.mark.parametrize('params, message', [
+    ({'tsm_controller': {'adaptive_backstepping.r_i': 0.03}},
+     r'actuator pulley radius r_i \[m\] must be the same everywhere \(tsm_plant.joint.r_i = 0.025, '
+     r'tsm_controller.adaptive_backstepping.r_i = 0.03\)'),
+    ({'tsm_estimator': {'tilli.cpr': 1000}},
+     r'encoder cycles per revolution must be the same everywhere \(tsm_plant.sensors.cpr = 3600, '
+     r'tsm_estimator.tilli.cpr = 1000\)'),
+    ({'tsm_plant': {'period': 0.005}}, r'control period T \[s\] must be the same everywhere'),
+])
+def test_the_parts_must_describe_one_rig(tmp_path, params, message):
+    from tsm_tools.scenarios import ScenarioError
+    with pytest.raises(ScenarioError, match=message):
+        scenario_with(tmp_path, 'experiment', params)
+
+
+def test_tsm_sim_refuses_a_split_rig_in_one_line(tmp_path, capsys):
+    from tsm_tools.sim_cli import main
+    f = tmp_path / 'p.yaml'
+    f.write_text('tsm_controller:\n  ros__parameters:\n    adaptive_backstepping.r_o: 0.02\n')
+    with pytest.raises(SystemExit) as stop:
+        main(['--scenario', 'experiment', '--params', str(f)])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'joint pulley radius r_o [m] must be the same everywhere' in err[0]

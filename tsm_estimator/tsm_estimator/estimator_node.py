@@ -11,6 +11,7 @@ import time
 from sensor_msgs.msg import JointState
 
 from tsm_estimator.config import EstimatorConfig, make_estimator
+from tsm_model.rig import encoder_resolution
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.node_support import (
     EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode,
@@ -37,7 +38,7 @@ class EstimatorNode(TsmNode):
                                 resync_period_ns=self.period_ns)
         self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
         self.last_wall = 0.0
-        self.count_step = 2 * 3.141592653589793 / (4 * self.config.tilli.cpr)
+        self.count_step = encoder_resolution(self.config.tilli.cpr)
 
     def reconfigure(self, config: EstimatorConfig) -> None:
         """New estimator parameters take effect on the next sample, state kept."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tsm_model import rig
 from tsm_model.engine import python
 from tsm_model.sensors import encoder_count
 from tsm_msgs_py.params import ParamGroup, spec
@@ -24,8 +25,8 @@ class SensorParams(ParamGroup):
 
 
 def encoder_resolution(params: SensorParams) -> float:
-    """One count, Δx = 2π/(quadrature·cpr) [rad]; π/7200 for 3600 cpr ×4."""
-    return 2.0 * math.pi / (params.quadrature * params.cpr)
+    """One count, Δx = 2π/(quadrature·cpr) [rad] (tsm_model.rig)."""
+    return rig.encoder_resolution(params.cpr, params.quadrature)
 
 
 class Encoder:

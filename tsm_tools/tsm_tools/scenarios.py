@@ -18,6 +18,7 @@ from typing import Any, Mapping
 import yaml
 
 from tsm_controller.config import ControllerConfig
+from tsm_model import rig
 from tsm_estimator.config import EstimatorConfig
 from tsm_msgs_py.params import ParameterError, ParamGroup, build, flatten, iter_specs, spec
 from tsm_controller.watchdog import WatchdogParams
@@ -145,7 +146,7 @@ def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
     scenario = Scenario(name=path.stem, plant=built['tsm_plant'], estimator=built['tsm_estimator'],
                         controller=built['tsm_controller'], sim=sim,
                         node_parameters={n: sections.get(n, {}) for n in NODES})
-    _check_periods(scenario)
+    _check_rig(scenario)
     return scenario
 
 
@@ -164,11 +165,22 @@ def _core_part(node: str, section: dict) -> dict:
     return core
 
 
-def _check_periods(s: Scenario) -> None:
-    periods = {'tsm_plant.period': s.plant.period,
-               f'tsm_controller.{s.controller.kind}.period': s.controller.period}
+def _check_rig(s: Scenario) -> None:
+    """The plant, estimator and controller describe one rig (tsm_model.rig)."""
+    ctl = getattr(s.controller, s.controller.kind)
+    values: dict[str, dict[str, float]] = {
+        'period': {'tsm_plant.period': s.plant.period, f'tsm_controller.{s.controller.kind}.period': ctl.period},
+        'r_i': {'tsm_plant.joint.r_i': s.plant.joint.r_i},
+        'r_o': {'tsm_plant.joint.r_o': s.plant.joint.r_o},
+        'cpr': {'tsm_plant.sensors.cpr': s.plant.sensors.cpr},
+    }
+    if s.controller.kind == 'adaptive_backstepping':
+        values['r_i']['tsm_controller.adaptive_backstepping.r_i'] = ctl.r_i
+        values['r_o']['tsm_controller.adaptive_backstepping.r_o'] = ctl.r_o
     if s.sim.feedback == 'sensors':
-        periods[f'tsm_estimator.{s.estimator.kind}.period'] = s.estimator.period
-    if len(set(periods.values())) > 1:
-        listed = ', '.join(f'{k} = {v:g}' for k, v in periods.items())
-        raise ScenarioError(f'scenario {s.name}: periods must be equal ({listed})')
+        values['period'][f'tsm_estimator.{s.estimator.kind}.period'] = s.estimator.period
+        if s.estimator.kind == 'tilli':
+            values['cpr']['tsm_estimator.tilli.cpr'] = s.estimator.tilli.cpr
+    problems = rig.disagreements(values)
+    if problems:
+        raise ScenarioError(f'scenario {s.name}: {problems[0]}')
