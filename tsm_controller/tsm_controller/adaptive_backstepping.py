@@ -1,17 +1,7 @@
-"""Adaptive backstepping control of the TSM joint, eq. (6)–(14) of Do et al.; the law
-itself is tsm_model.controllers.adaptive_backstepping.
+"""Adaptive backstepping control of the TSM joint, eq. (6)–(14) of Do et al.
 
-    ξ_1 = y − y_r                                                   (6)
-    ξ_2 = ẏ − ẏ_r + α_1·ξ_1,   ξ̇_1 = ξ_2 − α_1·ξ_1                (7), (8)
-    φ   = [x_i·φ(x_i, ẋ_i, ẍ_i), ẋ_i, ẏ]ᵀ                           (5)
-    u   = (r_i/r_o)·(m̂·ū − D̂*·tanh(ξ_2/ε))                          (10)
-    ū   = ÿ_r − α_1·ξ̇_1 − ξ_1 − α_2·ξ_2 − Θ̂ᵀ·φ                      (11)
-    dΘ̂/dt  = k_Θ·ξ_2·φ − σ_1·Θ̂                                      (12)
-    dm̂/dt  = −k_m·ξ_2·ū − σ_2·m̂                                     (13)
-    dD̂*/dt = k_D·ξ_2·tanh(ξ_2/ε) − σ_3·D̂*                           (14)
-
-The laws run in discrete time at the control period T: u_k is computed from the
-estimates at t_k, then the adaptive states take one forward-Euler step.
+The equations and their discrete-time form are in tsm_model.controllers; this module
+holds the gains (one spec each) and the controller object the node and tools use.
 
 Two standard robust-adaptive additions, both switchable and off in the paper's
 configuration:
