@@ -6,7 +6,7 @@ import pytest
 from tsm_msgs_py.params import build
 from tsm_plant.friction import FrictionParams, friction_force, shape_factor, zeta_rate
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
-from tsm_plant.sensors import Encoder, Loadcells, SensorParams, torque_from_tensions
+from tsm_plant.sensors import Encoder, SensorParams, torque_from_tensions
 
 
 def test_shape_factor_finite_for_large_speeds():
@@ -73,13 +73,13 @@ def test_encoder_steps_are_exactly_one_count():
     assert enc.read(0.0) == 0.0
 
 
-def test_noise_free_loadcells_give_the_torque():
-    params = SensorParams(loadcell_noise=0.0, pretension=7.0)
-    cells = Loadcells(params, r_i=0.025, rng=np.random.default_rng(0))
+def test_noise_free_loadcells_give_the_torque_of_the_rigid_model():
+    plant = TsmPlant(build(PlantParams, {'sensors.loadcell_noise': 0.0, 'sensors.pretension': 7.0}))
     for u in (-0.8, -0.01, 0.0, 0.3, 1.0):
-        t1, t2 = cells.read(u)
-        assert torque_from_tensions(t1, t2, r_i=0.025) == pytest.approx(u, abs=1e-15)
-        assert (t1 + t2) / 2 == pytest.approx(7.0)
+        plant.step(u)
+        m = plant.measure()
+        assert torque_from_tensions(m.tension_1, m.tension_2, r_i=0.025) == pytest.approx(u, abs=1e-15)
+        assert (m.tension_1 + m.tension_2) / 2 == pytest.approx(7.0)
 
 
 def test_loadcell_noise_is_seeded():
@@ -134,7 +134,7 @@ def test_rk4_converges_with_sub_step():
 def test_model_terms_are_eq_3_with_the_friction_of_eq_1(engine):
     from tsm_model.engine import select
     from tsm_model.plant import terms
-    from tsm_plant.plant import joint_coeffs
+    from tsm_plant.plant import joint_coeffs, rig_coeffs
     rng = np.random.default_rng(0)
     params = build(PlantParams, {'joint.r_i': 0.02, 'environment.A_d': 0.2})
     p = params
@@ -142,7 +142,8 @@ def test_model_terms_are_eq_3_with_the_friction_of_eq_1(engine):
     k = p.joint.r_o / p.joint.r_i
     for _ in range(200):
         t, y, yd, z, a, u, s = rng.normal(size=7) * [5, 0.5, 1, 0.5, 3, 0.3, 0.2] + [5, 0, 0, 0, 0, 0, 1]
-        ydd, zd, f, t_o = fn(p.friction.coeffs(), joint_coeffs(p), t, np.array([y, yd, z]), a, u, s)
+        ydd, zd, f, t_o, *_ = fn(p.friction.coeffs(), joint_coeffs(p), rig_coeffs(p, 1.0), t, t,
+                                 np.array([y, yd, z]), a, u, s)
         f_ref = friction_force(p.friction, k * y, k * yd, k * a, z, s)
         assert f == pytest.approx(f_ref, rel=1e-12, abs=1e-15)
         assert zd == pytest.approx(zeta_rate(p.friction, z, k * yd), rel=1e-12, abs=1e-15)

@@ -14,7 +14,7 @@ from typing import NamedTuple
 from tsm_model import controllers, estimators, plant, reference, sensors
 from tsm_model.engine import kernel
 from tsm_model.friction import FrictionCoeffs
-from tsm_model.plant import YD, ZETA, Y, JointCoeffs
+from tsm_model.plant import XD, YD, ZETA, X, Y, JointCoeffs, RigCoeffs
 from tsm_model.sensors import ConfigurationCoeffs
 
 COLUMNS = ('t', 'y_r', 'yd_r', 'y_enc', 'x_enc', 'y', 'yd', 'x', 'xd', 'zeta', 'scale',
@@ -37,6 +37,7 @@ class EncoderCoeffs(NamedTuple):
 class PlantCoeffs(NamedTuple):
     friction: FrictionCoeffs
     joint: JointCoeffs
+    rig: RigCoeffs
     configuration: ConfigurationCoeffs
     encoders: EncoderCoeffs
     u_max: float
@@ -63,7 +64,7 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
 
     ``series``: an array of n rows of N_COLUMNS, or of no rows for metrics only.
     """
-    fr, jp, cfg, enc = pc.friction, pc.joint, pc.configuration, pc.encoders
+    fr, jp, rc, cfg, enc = pc.friction, pc.joint, pc.rig, pc.configuration, pc.encoders
     h = pc.h
     k_ratio = jp.ratio
     estimators.reset(lc.estimator_kind, est_a, 0.0)
@@ -80,12 +81,16 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
     for k in range(n):
         t = (k * lc.period_ns) / 1e9
         y, yd, zeta = s[Y], s[YD], s[ZETA]
-        x_enc = sensors.encoder_count(k_ratio * y, enc.phase_actuator, enc.resolution,
+        if rc.compliant:
+            x, xd, xdd = s[X], s[XD], held
+        else:
+            x, xd, xdd = k_ratio * y, k_ratio * yd, k_ratio * held
+        x_enc = sensors.encoder_count(x, enc.phase_actuator, enc.resolution,
                                       enc.zero_actuator) * enc.resolution
         y_enc = sensors.encoder_count(y, enc.phase_joint, enc.resolution, enc.zero_joint) * enc.resolution
         y_r, yd_r, ydd_r = reference.sample(lc.reference, t)
         if lc.truth_feedback:
-            xa, xda, xdda = k_ratio * y, k_ratio * yd, k_ratio * held
+            xa, xda, xdda = x, xd, xdd
             yj, ydj = y, yd
         else:
             xa, xda, xdda = estimators.update(lc.estimator_kind, lc.estimator, est_a, x_enc)
@@ -99,7 +104,7 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
         if record:
             row = series[k]
             row[0], row[1], row[2], row[3], row[4] = t, y_r, yd_r, y_enc, x_enc
-            row[5], row[6], row[7], row[8], row[9] = y, yd, k_ratio * y, k_ratio * yd, zeta
+            row[5], row[6], row[7], row[8], row[9] = y, yd, x, xd, zeta
             row[10] = sensors.configuration_scale(cfg, tones, t)
             row[11], row[12], row[13], row[14] = ydj, xda, u, applied
             for i in range(len(ctl)):
@@ -118,9 +123,11 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
         if applied != u:
             sat_plant += 1
         sum_u2 += applied * applied
-        held = plant.step(fr, jp, cfg, tones, s, held, t, h, pc.substeps, applied, work)
-        if not (math.isfinite(s[Y]) and math.isfinite(s[YD]) and math.isfinite(s[ZETA])
-                and math.isfinite(held)):
+        held = plant.step(fr, jp, rc, cfg, tones, s, held, t, h, pc.substeps, applied, work)
+        finite = math.isfinite(held)
+        for i in range(len(s)):
+            finite = finite and math.isfinite(s[i])
+        if not finite:
             status = UNSTABLE
             break
     return status, done, sum_e2_enc, sum_e2, max_e_enc, max_e, sum_u2, sat_ctl, sat_plant

@@ -19,16 +19,21 @@ from tsm_model.engine import kernel
 from tsm_model.friction import FrictionCoeffs, friction_force, zeta_rate
 from tsm_model.sensors import ConfigurationCoeffs, configuration_scale
 
-STATE = ('y', 'yd', 'zeta')          # joint angle [rad], velocity [rad/s], friction state ζ
-Y, YD, ZETA = 0, 1, 2
-N_STATE = len(STATE)
+STATE = ('y', 'yd', 'zeta')          # the paper's model: joint angle, velocity, friction state ζ
+# The rig adds the actuator (motor rotor + pulley) angle and velocity, the sheath's and
+# the motor's friction states, and the motor torque at the start of the sub-step.
+RIG_STATE = STATE + ('x', 'xd', 'z_sheath', 'z_motor', 'tau_m')
+Y, YD, ZETA, X, XD, Z_SHEATH, Z_MOTOR, TAU_M = range(len(RIG_STATE))
+N_STATE, N_RIG_STATE = len(STATE), len(RIG_STATE)
 N_WORK = 5                           # RK4 stages k1..k4 and the stage point
+TERMS = ('ydd', 'zeta_dot', 'friction', 'distal_torque', 'xdd', 'sheath_torque', 'motor_friction',
+         'motor_torque', 'tension_1', 'tension_2')
 
 
 class JointCoeffs(NamedTuple):
     """Joint, pulleys and environment, with the derived constants the right-hand side uses."""
 
-    ratio: float      # r_o / r_i: x_i = ratio·y
+    ratio: float      # r_o / r_i: x_i = ratio·y in the paper's model
     r_i: float
     r_o: float
     inv_m: float      # 1 / m
@@ -38,6 +43,26 @@ class JointCoeffs(NamedTuple):
     w_d: float        # 2π·f_d
 
 
+class RigCoeffs(NamedTuple):
+    """The rig's effects (docs/design.md §7); all off is the paper's model."""
+
+    friction: bool        # the lumped TSM friction of eq. (1)
+    compliant: bool       # two inertias coupled by elastic tendons (RIG_STATE)
+    sheath: bool          # capstan sheath friction with stick on reversal
+    motor_friction: bool
+    current_loop: bool
+    pretension: float     # T_pre [N]
+    k_t: float            # one tendon's stiffness [N/m]
+    c_t: float            # one tendon's damping [N·s/m]
+    s_0: float            # sheath presliding displacement [m]
+    capstan_norm: float   # 1 − e^(−μ·Θ_0): s_c·capstan_norm = 1 − e^(−μ·Θ(t))
+    inv_J: float          # 1 / (rotor + pulley inertia)
+    tau_coulomb: float    # motor Coulomb friction [N·m]
+    b_m: float            # motor viscous friction [N·m·s/rad]
+    phi_m: float          # motor presliding angle [rad]
+    tau_c: float          # current-loop time constant 1/(2π·f_c) [s]
+
+
 @kernel
 def disturbance(p: JointCoeffs, t: float) -> float:
     """T_d = A_d·sin(2π·f_d·t)."""
@@ -45,58 +70,112 @@ def disturbance(p: JointCoeffs, t: float) -> float:
 
 
 @kernel
-def terms(fr: FrictionCoeffs, p: JointCoeffs, t: float, s, held: float, u: float,
-          scale: float) -> tuple[float, float, float, float]:
-    """(ÿ, ζ̇, F, T_o) at one point: eq. (1) at the actuator side and eq. (3)."""
-    y, yd, zeta = s[Y], s[YD], s[ZETA]
-    k = p.ratio
-    x, xd = k * y, k * yd
-    f = friction_force(fr, x, xd, k * held, zeta, scale)                         # (1)
-    t_o = p.r_o * (u / p.r_i - f)                                                # (3)
-    ydd = (t_o - p.k_e * y - disturbance(p, t) - p.c * yd) * p.inv_m             # (3)
-    return ydd, zeta_rate(fr, zeta, xd), f, t_o                                  # (1)
+def dahl(z: float, travel: float, width: float) -> float:
+    """A Dahl friction state z ∈ [−1, 1] after moving by ``travel``: dz/ds = (1 − sgn(ds)·z)/width
+    solved exactly for a travel in one direction. The force is F_max·z: it reverses over a
+    travel of a few ``width`` (the presliding displacement), so motion sticks on reversal."""
+    if travel == 0.0:
+        return z
+    sgn = 1.0 if travel > 0.0 else -1.0
+    return sgn + (z - sgn) * math.exp(-abs(travel) / width)
 
 
 @kernel
-def rhs(fr: FrictionCoeffs, p: JointCoeffs, t: float, s, held: float, u: float,
-        scale: float, out) -> None:
+def terms(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: float, s,
+          held: float, u: float, scale: float):
+    """The right-hand side's terms at one point, named in TERMS.
+
+    ``held``: the actuator acceleration of the previous sub-step (the paper's model:
+    the joint's, ẍ_i = ratio·ÿ). ``t_sub``: start of the sub-step (current loop).
+    """
+    y, yd, zeta = s[Y], s[YD], s[ZETA]
+    if not rc.compliant:
+        k = p.ratio
+        x, xd = k * y, k * yd
+        f = friction_force(fr, x, xd, k * held, zeta, scale) if rc.friction else 0.0   # (1)
+        t_o = p.r_o * (u / p.r_i - f)                                                  # (3)
+        ydd = (t_o - p.k_e * y - disturbance(p, t) - p.c * yd) * p.inv_m               # (3)
+        half = u / (2.0 * p.r_i)
+        return (ydd, zeta_rate(fr, zeta, xd), f, t_o, 0.0, 0.0, 0.0, u,
+                rc.pretension - half, rc.pretension + half)
+    x, xd = s[X], s[XD]
+    k = p.ratio
+    tau = u + (s[TAU_M] - u) * math.exp(-(t - t_sub) / rc.tau_c) if rc.current_loop else u
+    # Tendon pair: stretch of tendon 2 (tendon 1 shortens as much), tensions never < 0.
+    stretch = rc.k_t * (p.r_i * x - p.r_o * y) + rc.c_t * (p.r_i * xd - p.r_o * yd)
+    t_2, t_1 = max(0.0, rc.pretension + stretch), max(0.0, rc.pretension - stretch)
+    # Eq. (1) on the kinematics it was identified on, x_i = ratio·y (docs/design.md §7).
+    f = friction_force(fr, k * y, k * yd, k * held, zeta, scale) if rc.friction else 0.0  # (1)
+    z_s = s[Z_SHEATH]
+    # Sheath: capstan bound (T_1 + T_2)·(1 − e^(−μΘ)) on the tension lost along the path.
+    t_sheath = p.r_o * z_s * (t_1 + t_2) * scale * rc.capstan_norm if rc.sheath else 0.0
+    t_o = p.r_o * (t_2 - t_1) - t_sheath - p.r_o * f
+    ydd = (t_o - p.k_e * y - disturbance(p, t) - p.c * yd) * p.inv_m                     # (3)
+    z_m = s[Z_MOTOR]
+    t_motor = rc.tau_coulomb * z_m + rc.b_m * xd if rc.motor_friction else 0.0
+    xdd = (tau - t_motor - p.r_i * (t_2 - t_1)) * rc.inv_J
+    zd = zeta_rate(fr, zeta, k * yd) if rc.friction else 0.0                            # (1)
+    return ydd, zd, f, t_o, xdd, t_sheath, t_motor, tau, t_1, t_2
+
+
+@kernel
+def rhs(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: float, s,
+        held: float, u: float, scale: float, out) -> None:
     """ṡ into ``out``."""
-    ydd, zd, _, _ = terms(fr, p, t, s, held, u, scale)
+    ydd, zd, _, _, xdd, _, _, _, _, _ = terms(fr, p, rc, t, t_sub, s, held, u, scale)
     out[Y] = s[YD]
     out[YD] = ydd
     out[ZETA] = zd
+    if rc.compliant:
+        out[X] = s[XD]
+        out[XD] = xdd
+        # Advanced exactly after each sub-step (see step): stiff, but solvable in closed form.
+        out[Z_SHEATH] = 0.0
+        out[Z_MOTOR] = 0.0
+        out[TAU_M] = 0.0
 
 
 @kernel
-def rk4(fr: FrictionCoeffs, p: JointCoeffs, t: float, h: float, s, held: float, u: float,
-        scale: float, work) -> None:
+def rk4(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, h: float, s, held: float,
+        u: float, scale: float, work) -> None:
     """One classical RK4 step of length h, in place; ``work`` holds N_WORK vectors."""
     k1, k2, k3, k4, z = work[0], work[1], work[2], work[3], work[4]
     n = len(s)
-    rhs(fr, p, t, s, held, u, scale, k1)
+    rhs(fr, p, rc, t, t, s, held, u, scale, k1)
     for i in range(n):
         z[i] = s[i] + h / 2 * k1[i]
-    rhs(fr, p, t + h / 2, z, held, u, scale, k2)
+    rhs(fr, p, rc, t + h / 2, t, z, held, u, scale, k2)
     for i in range(n):
         z[i] = s[i] + h / 2 * k2[i]
-    rhs(fr, p, t + h / 2, z, held, u, scale, k3)
+    rhs(fr, p, rc, t + h / 2, t, z, held, u, scale, k3)
     for i in range(n):
         z[i] = s[i] + h * k3[i]
-    rhs(fr, p, t + h, z, held, u, scale, k4)
+    rhs(fr, p, rc, t + h, t, z, held, u, scale, k4)
     for i in range(n):
         s[i] = s[i] + h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i])
 
 
 @kernel
-def step(fr: FrictionCoeffs, p: JointCoeffs, cfg: ConfigurationCoeffs, tones, s, held: float,
-         t0: float, h: float, substeps: int, u: float, work) -> float:
+def step(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, cfg: ConfigurationCoeffs, tones, s,
+         held: float, t0: float, h: float, substeps: int, u: float, work) -> float:
     """Integrate one control period [t0, t0 + substeps·h) with u held; returns the held
-    acceleration ÿ at its end. False (NaN) state is the caller's to check."""
+    acceleration at its end. A non-finite state is the caller's to check."""
     for i in range(substeps):
         t = t0 + i * h
         scale = configuration_scale(cfg, tones, t)
-        rk4(fr, p, t, h, s, held, u, scale, work)
-        held = terms(fr, p, t + h, s, held, u, scale)[0]
+        if not rc.compliant:
+            rk4(fr, p, rc, t, h, s, held, u, scale, work)
+            held = terms(fr, p, rc, t + h, t, s, held, u, scale)[0]
+            continue
+        x0, y0 = s[X], s[Y]
+        rk4(fr, p, rc, t, h, s, held, u, scale, work)
+        a = terms(fr, p, rc, t + h, t, s, held, u, scale)
+        held = a[4]
+        s[TAU_M] = a[7]               # the current loop: exact for u held
+        if rc.sheath:                 # the tendon's travel along the sheath
+            s[Z_SHEATH] = dahl(s[Z_SHEATH], 0.5 * (p.r_i * (s[X] - x0) + p.r_o * (s[Y] - y0)), rc.s_0)
+        if rc.motor_friction:
+            s[Z_MOTOR] = dahl(s[Z_MOTOR], s[X] - x0, rc.phi_m)
     return held
 
 

@@ -14,6 +14,7 @@ from tsm_msgs_py.params import ParamGroup, spec
 class FrictionParams(ParamGroup):
     """Friction-model coefficients; defaults are the paper's identified values (§IV)."""
 
+    enabled: bool = spec(True, doc='the lumped TSM friction of eq. (1); off: none')
     k_x: float = spec(0.01083, doc='stiffness factor separating the hysteresis curves')
     rho: float = spec(54.658, low=0.0, low_open=True, doc='hysteresis shape coefficient rho')
     n: float = spec(2.0458, low=1.0, doc='hysteresis shape exponent n')

@@ -15,9 +15,9 @@ import numpy as np
 from tsm_model import plant as model
 from tsm_model.engine import python, select
 from tsm_model.loop import EncoderCoeffs, PlantCoeffs
-from tsm_model.plant import JointCoeffs
+from tsm_model.plant import JointCoeffs, RigCoeffs
 from tsm_msgs_py.contract import sample_ns
-from tsm_msgs_py.params import ParamGroup, spec
+from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_plant.configuration import ConfigurationParams, SheathConfiguration
 from tsm_plant.friction import FrictionParams
 from tsm_plant.sensors import Encoder, Loadcells, SensorParams
@@ -45,6 +45,36 @@ class EnvironmentParams(ParamGroup):
 
 
 @dataclass(frozen=True)
+class TendonParams(ParamGroup):
+    """The tendon pair and the sheath (docs/design.md §7 gives each value's source)."""
+
+    compliant: bool = spec(False, read_only=True,
+                           doc='two inertias (actuator, joint) coupled by elastic tendons; off: the paper\'s rigid model')
+    stiffness: float = spec(2800.0, low=0.0, low_open=True,
+                            doc='one tendon\'s stiffness k_t [N/m] (7x7 steel strand 0.27 mm, 1.5 m; range 1000-6000)')
+    damping: float = spec(0.5, low=0.0, doc='one tendon\'s internal damping c_t [N·s/m] (estimate; range 0-5)')
+    sheath_friction: bool = spec(False, doc='capstan friction along the sheath with stick on reversal (compliant only)')
+    presliding: float = spec(1e-4, low=0.0, low_open=True,
+                             doc='tendon travel over which the sheath friction reverses [m] (estimate; range 5e-5-5e-4)')
+
+
+@dataclass(frozen=True)
+class MotorParams(ParamGroup):
+    """The DC motor and its amplifier (Faulhaber 3863 H 024 CR datasheet; docs/design.md §7)."""
+
+    inertia: float = spec(2.9e-5, low=0.0, low_open=True,
+                          doc='rotor 1.2e-5 + actuator pulley 1.7e-5 [kg·m²] (compliant only)')
+    friction: bool = spec(False, doc='motor Coulomb (rate-independent, Dahl) and viscous friction (compliant only)')
+    coulomb: float = spec(6.5e-3, low=0.0, doc='motor friction torque [N·m] (datasheet 6.5 mN·m)')
+    viscous: float = spec(5e-6, low=0.0, doc='motor viscous friction [N·m·s/rad] (estimate; range 1e-6-2e-5)')
+    presliding: float = spec(5e-3, low=0.0, low_open=True,
+                             doc='rotor angle over which the motor friction reverses [rad] (estimate; range 1e-3-1e-2)')
+    current_loop: bool = spec(False, doc='first-order current loop between command and motor torque (compliant only)')
+    bandwidth: float = spec(2000.0, low=0.0, low_open=True,
+                            doc='current-loop bandwidth [Hz] (estimate for the analog amplifier; range 500-5000)')
+
+
+@dataclass(frozen=True)
 class PlantParams(ParamGroup):
     """Everything the plant needs; defaults are the paper's §IV values."""
 
@@ -57,6 +87,17 @@ class PlantParams(ParamGroup):
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
     configuration: ConfigurationParams = field(default_factory=ConfigurationParams)
     sensors: SensorParams = field(default_factory=SensorParams)
+    tendon: TendonParams = field(default_factory=TendonParams)
+    motor: MotorParams = field(default_factory=MotorParams)
+
+    def check(self) -> None:
+        if not self.tendon.compliant:
+            for name, on in (('tendon.sheath_friction', self.tendon.sheath_friction),
+                             ('motor.friction', self.motor.friction),
+                             ('motor.current_loop', self.motor.current_loop)):
+                if on:
+                    raise ParameterError(f'parameter {name} = True needs tendon.compliant = True '
+                                         '(the rigid model has no actuator state)')
 
 
 @dataclass(frozen=True)
@@ -77,6 +118,9 @@ class Truth:
     disturbance_torque: float
     scale: float
     applied_torque: float
+    motor_torque: float
+    tension_1: float
+    tension_2: float
 
 
 @dataclass(frozen=True)
@@ -96,6 +140,14 @@ def joint_coeffs(params: PlantParams) -> JointCoeffs:
                        2.0 * math.pi * env.f_d)
 
 
+def rig_coeffs(params: PlantParams, capstan_norm: float) -> RigCoeffs:
+    t, mo = params.tendon, params.motor
+    return RigCoeffs(params.friction.enabled, t.compliant, t.sheath_friction, mo.friction,
+                     mo.current_loop, params.sensors.pretension, t.stiffness, t.damping,
+                     t.presliding, capstan_norm, 1.0 / mo.inertia, mo.coulomb, mo.viscous,
+                     mo.presliding, 1.0 / (2.0 * math.pi * mo.bandwidth))
+
+
 class TsmPlant:
     """Fixed-step simulation of the TSM-driven joint, sampled every ``period``."""
 
@@ -110,12 +162,13 @@ class TsmPlant:
         self.saturations = 0
         self.engine = engine
         self._step, self._terms = select(model.step, engine), select(model.terms, engine)
+        n = model.N_RIG_STATE if self.params.tendon.compliant else model.N_STATE
         if engine == 'compiled':
-            self._s, self._work = np.zeros(model.N_STATE), np.zeros((model.N_WORK, model.N_STATE))
+            self._s, self._work = np.zeros(n), np.zeros((model.N_WORK, n))
             self._tones = self.configuration.tones
         else:
-            self._s = [0.0] * model.N_STATE
-            self._work = [[0.0] * model.N_STATE for _ in range(model.N_WORK)]
+            self._s = [0.0] * n
+            self._work = [[0.0] * n for _ in range(model.N_WORK)]
             self._tones = self.configuration._tones
         self._ydd = 0.0          # the held acceleration (docs: tsm_model.plant)
         self._u = 0.0
@@ -127,18 +180,21 @@ class TsmPlant:
     def _warm(self) -> None:
         """Compile (or load from the cache) the kernels now, not at the first sample."""
         s, work = self._s.copy(), self._work.copy()
-        self._step(self._fr, self._jp, self.configuration.coeffs, self._tones, s, 0.0, 0.0,
-                   self._h, 1, 0.0, work)
-        self._terms(self._fr, self._jp, 0.0, s, 0.0, 0.0, 1.0)
+        self._step(self._fr, self._jp, self._rc, self.configuration.coeffs, self._tones, s, 0.0,
+                   0.0, self._h, 1, 0.0, work)
+        self._terms(self._fr, self._jp, self._rc, 0.0, 0.0, s, 0.0, 0.0, 1.0)
 
     def reconfigure(self, params: PlantParams) -> None:
         """New friction, joint, environment or torque-limit values; state and time kept."""
         fixed = ('period', 'substeps', 'seed', 'sensors', 'configuration')
         changed = [k for k in fixed if getattr(params, k) != getattr(self.params, k)]
+        if params.tendon.compliant != self.params.tendon.compliant:
+            changed.append('tendon.compliant')
         if changed:
             raise ValueError(f'cannot change {changed[0]} of a running plant')
         self.params = params
         self._fr, self._jp = params.friction.coeffs(), joint_coeffs(params)
+        self._rc = rig_coeffs(params, self.configuration.coeffs.norm)
         self._ratio = self._jp.ratio
         self.loadcells.r_i = params.joint.r_i
 
@@ -146,8 +202,8 @@ class TsmPlant:
         """Everything the closed-loop kernel needs of this plant (tsm_model.loop)."""
         a, j = self.actuator_encoder, self.joint_encoder
         enc = EncoderCoeffs(a.resolution, a.phase, a._zero, j.phase, j._zero)
-        return PlantCoeffs(self._fr, self._jp, self.configuration.coeffs, enc, self.params.u_max,
-                           self.params.substeps, self._h)
+        return PlantCoeffs(self._fr, self._jp, self._rc, self.configuration.coeffs, enc,
+                           self.params.u_max, self.params.substeps, self._h)
 
     def set_state(self, *, y: float = 0.0, yd: float = 0.0, zeta: float = 0.0) -> None:
         """Start from a given joint angle, velocity and friction state (default: all zero)."""
@@ -180,28 +236,44 @@ class TsmPlant:
             self.saturations += 1
         self._u = applied
         t0 = self.t
-        held = self._step(self._fr, self._jp, self.configuration.coeffs, self._tones, self._s,
-                          self._ydd, t0, self._h, self.params.substeps, applied, self._work)
+        held = self._step(self._fr, self._jp, self._rc, self.configuration.coeffs, self._tones,
+                          self._s, self._ydd, t0, self._h, self.params.substeps, applied, self._work)
         if not all(math.isfinite(v) for v in self._s) or not math.isfinite(held):
             raise PlantFault(f'plant state became non-finite at t = {t0 + self.params.period:.3f} s')
         self._ydd = float(held)
         self.step_index += 1
+
+    def terms(self) -> dict[str, float]:
+        """The right-hand side's terms at the current sample (tsm_model.plant.TERMS)."""
+        t = self.t
+        values = self._terms(self._fr, self._jp, self._rc, t, t, self._s, self._ydd, self._u,
+                             self.configuration.scale(t))
+        return dict(zip(model.TERMS, (float(v) for v in values)))
 
     def truth(self) -> Truth:
         """Ground truth at the current sample t_k."""
         t = self.t
         sc = self.configuration.scale(t)
         y, yd, zeta = self.state
-        ydd, _, f, t_o = self._terms(self._fr, self._jp, t, self._s, self._ydd, self._u, sc)
-        k = self._ratio
-        return Truth(t=t, y=y, yd=yd, ydd=self._ydd, x=k * y, xd=k * yd,
-                     xdd=k * self._ydd, zeta=zeta, friction=float(f), distal_torque=float(t_o),
+        terms = self.terms()
+        if self._rc.compliant:
+            s = self._s
+            x, xd, xdd, ydd = float(s[model.X]), float(s[model.XD]), self._ydd, terms['ydd']
+        else:
+            k = self._ratio
+            x, xd, xdd, ydd = k * y, k * yd, k * self._ydd, self._ydd
+        return Truth(t=t, y=y, yd=yd, ydd=ydd, x=x, xd=xd, xdd=xdd, zeta=zeta,
+                     friction=terms['friction'], distal_torque=terms['distal_torque'],
                      environment_torque=self.params.environment.k_e * y,
-                     disturbance_torque=self.disturbance(t), scale=sc, applied_torque=self._u)
+                     disturbance_torque=self.disturbance(t), scale=sc, applied_torque=self._u,
+                     motor_torque=terms['motor_torque'], tension_1=terms['tension_1'],
+                     tension_2=terms['tension_2'])
 
     def measure(self) -> Measurement:
         """Encoder and loadcell readings at the current sample t_k."""
-        t1, t2 = self.loadcells.read(self._u)
+        terms = self.terms()
+        t1, t2 = self.loadcells.read(terms['tension_1'], terms['tension_2'])
         y = self.state[0]
-        return Measurement(t=self.t, actuator=self.actuator_encoder.read(self._ratio * y),
+        x = float(self._s[model.X]) if self._rc.compliant else self._ratio * y
+        return Measurement(t=self.t, actuator=self.actuator_encoder.read(x),
                            joint=self.joint_encoder.read(y), tension_1=t1, tension_2=t2)

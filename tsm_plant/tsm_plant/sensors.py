@@ -50,17 +50,14 @@ class Encoder:
 
 
 class Loadcells:
-    """Proximal tendon tensions T_1, T_2 with u = (T_2 − T_1)·r_i, plus Gaussian noise."""
+    """The proximal tendon tensions T_1, T_2 the plant models, plus Gaussian noise."""
 
     def __init__(self, params: SensorParams, *, r_i: float, rng: np.random.Generator) -> None:
         self.params = params
         self.r_i = r_i
         self._rng = rng
 
-    def read(self, torque: float) -> tuple[float, float]:
-        half = torque / (2.0 * self.r_i)
-        t1 = self.params.pretension - half
-        t2 = self.params.pretension + half
+    def read(self, t1: float, t2: float) -> tuple[float, float]:
         if self.params.loadcell_noise > 0.0:
             n1, n2 = self._rng.normal(0.0, self.params.loadcell_noise, 2)
             t1, t2 = t1 + n1, t2 + n2

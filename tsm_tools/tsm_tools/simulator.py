@@ -25,7 +25,7 @@ import numpy as np
 
 from tsm_model import controllers, estimators, loop
 from tsm_model.engine import ENGINES, select
-from tsm_model.plant import N_STATE, N_WORK
+from tsm_model.plant import N_RIG_STATE, N_STATE, N_WORK
 from tsm_plant.plant import PlantFault, TsmPlant
 from tsm_tools.analysis import mse
 from tsm_tools.scenarios import Scenario
@@ -99,12 +99,12 @@ def loop_coeffs(scenario: Scenario) -> loop.LoopCoeffs:
         m_hat_0=ab.m_hat_0, D_hat_0=ab.D_hat_0, reference=ctl.reference.coeffs())
 
 
-def _buffers(engine: str, rows: int):
+def _buffers(engine: str, rows: int, n_state: int):
     if engine == 'compiled':
-        return (np.zeros(N_STATE), np.zeros((N_WORK, N_STATE)), np.zeros(estimators.N_STATE),
+        return (np.zeros(n_state), np.zeros((N_WORK, n_state)), np.zeros(estimators.N_STATE),
                 np.zeros(estimators.N_STATE), np.zeros(controllers.N_STATE),
                 np.zeros((rows, loop.N_COLUMNS)))
-    return ([0.0] * N_STATE, [[0.0] * N_STATE for _ in range(N_WORK)], [0.0] * estimators.N_STATE,
+    return ([0.0] * n_state, [[0.0] * n_state for _ in range(N_WORK)], [0.0] * estimators.N_STATE,
             [0.0] * estimators.N_STATE, [0.0] * controllers.N_STATE,
             np.zeros((rows, loop.N_COLUMNS)))
 
@@ -117,7 +117,8 @@ def run_trial(scenario: Scenario, duration: float | None = None, *, engine: str 
     n = int(round(duration / scenario.plant.period))
     plant = TsmPlant(scenario.plant, engine=engine)
     tones = plant.configuration.tones if engine == 'compiled' else plant.configuration._tones
-    s, work, est_a, est_j, ctl, rows = _buffers(engine, n if series else 0)
+    n_state = N_RIG_STATE if scenario.plant.tendon.compliant else N_STATE
+    s, work, est_a, est_j, ctl, rows = _buffers(engine, n if series else 0, n_state)
     status, done, e2_enc, e2, max_enc, max_e, u2, sat_ctl, sat_plant = select(loop.trial, engine)(
         n, plant.coeffs(), loop_coeffs(scenario), tones, s, work, est_a, est_j, ctl, rows)
     kind = scenario.controller.kind
