@@ -158,3 +158,21 @@ def test_two_runs_at_once_do_not_cross_talk(tmp_path):
         sim = simulate(load(name).with_seed(2), duration=3.0)
         assert r['samples'] == 300
         assert r['mse_encoder'] == pytest.approx(sim.mse_encoder, rel=1e-9)
+
+
+@pytest.mark.parametrize('name', ['rig-experiment', 'rig-experiment-varied'])
+def test_the_rig_plant_through_the_graph_equals_the_offline_simulator(tmp_path, name):
+    scenario = load(name).with_seed(3)
+    run = run_graph(scenario, duration=5.0, mode='lockstep', bag=tmp_path / 'bag', progress=False)
+    sim = simulate(scenario, duration=5.0)
+    assert run.mse_encoder == pytest.approx(sim.mse_encoder, rel=1e-9)
+    assert run.mse_truth == pytest.approx(sim.mse_truth, rel=1e-9)
+    series = read_series(run.bag, [c.COMMAND, c.TRUTH, c.PLANT_STATE])
+    np.testing.assert_allclose(series[c.COMMAND].effort[:, 0], sim.data['u'], rtol=1e-12, atol=0)
+    # The actuator is a state of its own here: not (r_o/r_i)·y.
+    x = series[c.TRUTH].column('position', 'actuator')
+    np.testing.assert_allclose(x, sim.data['x'], rtol=1e-12, atol=1e-15)
+    assert np.max(np.abs(x - sim.data['y'])) > 1e-3
+    state = series[c.PLANT_STATE]
+    t1, t2 = state.column('position', 'tension_1'), state.column('position', 'tension_2')
+    assert np.all(t1 >= 0) and np.all(t2 >= 0) and np.ptp(t2 - t1) > 1.0

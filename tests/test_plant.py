@@ -1,3 +1,4 @@
+import dataclasses
 import math
 
 import numpy as np
@@ -151,3 +152,64 @@ def test_model_terms_are_eq_3_with_the_friction_of_eq_1(engine):
         expected = (p.joint.r_o * (u / p.joint.r_i - f_ref) - p.environment.k_e * y - t_d - p.joint.c * yd) / p.joint.m
         assert ydd == pytest.approx(expected, rel=1e-12, abs=1e-12)
         assert t_o == pytest.approx(p.joint.r_o * (u / p.joint.r_i - f_ref), rel=1e-12, abs=1e-15)
+
+
+RIG = {'tendon.compliant': True, 'tendon.sheath_friction': True, 'motor.friction': True,
+       'motor.current_loop': True, 'environment.A_d': 0.0}
+
+
+def test_rig_effects_need_the_compliant_transmission():
+    from tsm_msgs_py.params import ParameterError
+    with pytest.raises(ParameterError, match=r'tendon.sheath_friction = True needs tendon.compliant = True'):
+        build(PlantParams, {'tendon.sheath_friction': True})
+
+
+def test_tendons_never_push_and_one_goes_slack_under_a_large_torque():
+    plant = TsmPlant(build(PlantParams, RIG), engine='compiled')
+    slack = 0
+    for k in range(200):
+        plant.step(1.0 if k < 100 else -1.0)     # torque steps, the controller's worst
+        tr = plant.truth()
+        assert tr.tension_1 >= 0.0 and tr.tension_2 >= 0.0
+        slack += tr.tension_1 == 0.0 or tr.tension_2 == 0.0
+        assert all(math.isfinite(v) for v in plant._s)
+    assert slack > 50
+
+
+def test_loadcells_read_the_tendons_not_the_command():
+    rigid = TsmPlant(build(PlantParams, {'sensors.loadcell_noise': 0.0}))
+    rig = TsmPlant(build(PlantParams, {**RIG, 'sensors.loadcell_noise': 0.0}))
+    for plant in (rigid, rig):
+        for k in range(50):
+            plant.step(0.2 * math.sin(0.3 * k))
+    u = rigid.truth().applied_torque
+    for plant, same in ((rigid, True), (rig, False)):
+        m = plant.measure()
+        torque = torque_from_tensions(m.tension_1, m.tension_2, r_i=0.025)
+        assert (abs(torque - u) < 1e-12) is same
+    tr = rig.truth()
+    assert (tr.tension_1, tr.tension_2) == (rig.measure().tension_1, rig.measure().tension_2)
+
+
+def test_the_actuator_leads_the_joint_by_the_tendon_stretch():
+    plant = TsmPlant(build(PlantParams, {**RIG, 'tendon.sheath_friction': False, 'motor.friction': False,
+                                         'friction.enabled': False}))
+    for _ in range(500):
+        plant.step(0.1)                           # settles: J·ẍ = 0 → r_i·ΔT = u
+    tr = plant.truth()
+    k_t, r = 2800.0, 0.025
+    assert tr.x - tr.y == pytest.approx(0.1 / r / (2 * k_t) / r, rel=0.02)
+    assert tr.tension_2 - tr.tension_1 == pytest.approx(0.1 / r, rel=0.02)
+
+
+def test_the_dead_band_grows_with_the_bend_angle_as_the_capstan_law_says():
+    from tsm_tools.characterize import hysteresis_loop, with_bend
+    from tsm_tools.scenarios import load
+    params = load('rig-experiment').plant
+    widths = [hysteresis_loop(with_bend(params, theta))['dead_band'] for theta in (math.pi / 2, math.pi, 2 * math.pi)]
+    assert widths[0] < widths[1] < widths[2]
+    estimate = 2 * 10.0 * (1 - math.exp(-0.1 * math.pi)) / (2 * 2800.0 * 0.025)   # docs/design.md §7
+    assert widths[1] == pytest.approx(estimate, rel=0.15)
+    rigid = dataclasses.replace(params, tendon=dataclasses.replace(params.tendon, compliant=False, sheath_friction=False),
+                                motor=dataclasses.replace(params.motor, friction=False, current_loop=False))
+    assert hysteresis_loop(rigid)['dead_band'] < 0.1 * widths[0]

@@ -73,3 +73,24 @@ def test_the_settling_and_high_gain_pid_figures(tmp_path):
     f.write_text('tsm_controller:\n  ros__parameters:\n    pid.kp: 10.0\n    pid.ki: 10.0\n    pid.kd: 0.2\n')
     r = simulate(load('no-compensation', overrides=f))
     assert f'{r.mse_encoder:.1e}'.replace('e-0', 'e-') == gains
+
+
+def test_the_rig_characterization():
+    from tsm_tools.characterize import main
+    text = section('## The rig plant')
+    block = re.search(r'\n    (rig-experiment: dead band .*?)\n\n', text, re.S).group(1)
+    expected = [line.strip() for line in block.splitlines()]
+    import contextlib
+    import io
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main([]) == 0
+    assert out.getvalue().strip().splitlines() == expected
+
+
+def test_the_rig_scenarios_table():
+    rows = re.findall(r'^\| (rig-[a-z-]+) \([^)]*\) \| (\S+) \| (\d+) \|', section('## The rig plant'), re.M)
+    assert len(rows) == 3
+    for name, mse_enc, clipped in rows:
+        r = simulate(load(name))
+        assert (short(r.mse_encoder), str(r.saturated_controller)) == (mse_enc, clipped), name

@@ -26,6 +26,7 @@ setup(
             'tsm-bag-info = tsm_tools.bag_info_cli:main',
             'tsm-replay = tsm_tools.replay:main',
             'tsm-bag-recover = tsm_tools.recover_cli:main',
+            'tsm-characterize = tsm_tools.characterize:main',
             'recorder_node = tsm_tools.recorder_node:main',
         ],
     },

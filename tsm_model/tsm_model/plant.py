@@ -172,8 +172,8 @@ def step(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, cfg: ConfigurationCo
         a = terms(fr, p, rc, t + h, t, s, held, u, scale)
         held = a[4]
         s[TAU_M] = a[7]               # the current loop: exact for u held
-        if rc.sheath:                 # the tendon's travel along the sheath
-            s[Z_SHEATH] = dahl(s[Z_SHEATH], 0.5 * (p.r_i * (s[X] - x0) + p.r_o * (s[Y] - y0)), rc.s_0)
+        if rc.sheath:   # the distal tendon's travel: the joint sticks while the actuator reverses
+            s[Z_SHEATH] = dahl(s[Z_SHEATH], p.r_o * (s[Y] - y0), rc.s_0)
         if rc.motor_friction:
             s[Z_MOTOR] = dahl(s[Z_MOTOR], s[X] - x0, rc.phi_m)
     return held

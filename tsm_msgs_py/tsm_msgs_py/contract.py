@@ -21,7 +21,8 @@ topic               names                     fields
 /tsm/reference      joint                     position y_r, velocity ẏ_r; effort: ÿ_r [rad/s²]
 /tsm/command        actuator                  effort: commanded torque u_k [N·m]
 /tsm/controller/state  diagnostic names       position: values (adaptive estimates, ξ_1, ξ_2, ...)
-/tsm/plant/state    PLANT_STATE_NAMES         position: ζ, F, T_e, T_d, s_c and the plant's counters
+/tsm/plant/state    PLANT_STATE_NAMES         position: ζ, F, T_e, T_d, s_c, the plant's counters, the
+                                              modelled tendon tensions T_1, T_2 [N] and motor torque
 =================== ========================= =====================================================
 """
 
@@ -77,7 +78,8 @@ ESTIMATE_NAMES = ('actuator', 'joint')
 REFERENCE_NAMES = ('joint',)
 COMMAND_NAMES = ('actuator',)
 PLANT_STATE_NAMES = ('zeta', 'friction', 'environment_torque', 'disturbance_torque', 'scale',
-                     'saturations', 'faults', 'late_commands', 'rejected_commands', 'latency_ms')
+                     'saturations', 'faults', 'late_commands', 'rejected_commands', 'latency_ms',
+                     'tension_1', 'tension_2', 'motor_torque')
 
 
 @dataclass(frozen=True)

@@ -99,10 +99,14 @@ class PlantNode(TsmNode):
         self.pubs[c.TRUTH].publish(enc(
             c.TRUTH, ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
             effort=(tr.distal_torque, tr.applied_torque)))
-        self.pubs[c.PLANT_STATE].publish(enc(c.PLANT_STATE, ns, c.PLANT_STATE_NAMES, position=(
-            tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
-            self.plant.saturations, self.faults, self.late, self.guard.total,
-            self.latencies[-1] if self.latencies else 0.0)))
+        state = {'zeta': tr.zeta, 'friction': tr.friction, 'environment_torque': tr.environment_torque,
+                 'disturbance_torque': tr.disturbance_torque, 'scale': tr.scale,
+                 'saturations': self.plant.saturations, 'faults': self.faults, 'late_commands': self.late,
+                 'rejected_commands': self.guard.total,
+                 'latency_ms': self.latencies[-1] if self.latencies else 0.0,
+                 'tension_1': tr.tension_1, 'tension_2': tr.tension_2, 'motor_torque': tr.motor_torque}
+        self.pubs[c.PLANT_STATE].publish(enc(c.PLANT_STATE, ns, c.PLANT_STATE_NAMES,
+                                             position=tuple(state[n] for n in c.PLANT_STATE_NAMES)))
         self.waiting_ns = ns
         self.sent_at = time.monotonic()
         every = self.run.progress_every

@@ -1,0 +1,35 @@
+# The paper's experiment (§V) on the rig plant: elastic tendons with pretension, capstan
+# sheath friction with stick on reversal, motor friction and current loop
+# (docs/design.md §7). Controller and estimator as in the experiment scenario.
+tsm_plant:
+  ros__parameters:
+    environment:
+      A_d: 0.0
+    tendon:
+      compliant: true
+      sheath_friction: true
+    motor:
+      friction: true
+      current_loop: true
+tsm_estimator:
+  ros__parameters:
+    kind: tilli
+    # The actuator turns as fast as the motor can (no-load 5800 rpm = 607 rad/s) in the
+    # tendons' transients: the encoder-jump guard must allow that, not the joint's 50.
+    max_speed: 610.0
+tsm_controller:
+  ros__parameters:
+    kind: adaptive_backstepping
+    adaptive_backstepping:
+      projection: true
+      m_min: 0.01
+      m_max: 0.08
+      D_max: 0.3
+      epsilon: 0.5
+      saturation_aware: true
+tsm_sim:
+  ros__parameters:
+    feedback: sensors
+    duration: 20.0
+    paper_mse: 2.1977e-4
+    description: "rig plant, fixed configuration: adaptive backstepping at 100 Hz on encoders"

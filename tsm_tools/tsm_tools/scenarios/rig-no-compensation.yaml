@@ -1,0 +1,33 @@
+# The paper's "without any compensation" experiment (§V, Fig. 7: y_r = 0.3·sin(0.4πt))
+# on the rig plant: the PID of the no-compensation scenario on the joint encoder.
+tsm_plant:
+  ros__parameters:
+    environment:
+      A_d: 0.0
+    tendon:
+      compliant: true
+      sheath_friction: true
+    motor:
+      friction: true
+      current_loop: true
+tsm_estimator:
+  ros__parameters:
+    kind: tilli
+    # The actuator turns as fast as the motor can (no-load 5800 rpm = 607 rad/s) in the
+    # tendons' transients: the encoder-jump guard must allow that, not the joint's 50.
+    max_speed: 610.0
+tsm_controller:
+  ros__parameters:
+    kind: pid
+    reference:
+      amplitude: 0.3
+    pid:
+      kp: 2.0
+      ki: 2.0
+      kd: 0.05
+tsm_sim:
+  ros__parameters:
+    feedback: sensors
+    duration: 20.0
+    paper_mse: 2.2e-3
+    description: "rig plant, no compensation: PID on the joint encoder at 100 Hz, the paper's 0.3 rad"
