@@ -106,6 +106,9 @@ EVENT_TOPICS = (Topic(DIAGNOSTICS, DIAGNOSTIC_TYPE, 'safety events of every node
 ALL_TOPICS = TOPICS + EVENT_TOPICS
 
 # The layout of each JointState topic (names in order); anything else is malformed.
+# Layouts earlier versions recorded, still read from their bags (the plant state grew
+# the tendon tensions and motor torque with the rig plant).
+EARLIER_NAMES = {PLANT_STATE: (PLANT_STATE_NAMES[:10],)}
 NAMES = {ENCODERS: ENCODER_NAMES, LOADCELLS: LOADCELL_NAMES, TRUTH: TRUTH_NAMES,
          ESTIMATE: ESTIMATE_NAMES, REFERENCE: REFERENCE_NAMES, COMMAND: COMMAND_NAMES,
          PLANT_STATE: PLANT_STATE_NAMES}

@@ -96,8 +96,8 @@ class PlantParams(ParamGroup):
                              ('motor.friction', self.motor.friction),
                              ('motor.current_loop', self.motor.current_loop)):
                 if on:
-                    raise ParameterError(f'parameter {name} = True needs tendon.compliant = True '
-                                         '(the rigid model has no actuator state)')
+                    raise ParameterError(f'parameter {name} = True is invalid: must come with '
+                                         'tendon.compliant = True (the rigid model has no actuator state)')
 
 
 @dataclass(frozen=True)

@@ -110,12 +110,14 @@ def decode_parts(topic: str, parts: list) -> 'Series':
     if not parts:
         raise BagError(f'no messages on {topic}')
     want = c.NAMES.get(topic)
+    layouts = (want, *c.EARLIER_NAMES.get(topic, ()))
     first = None
     for part in parts:
         for i in range(part.log_time.size):
             raw = message_bytes(part, i)
-            if _has_layout(raw, want):
-                first = raw
+            match = next((lay for lay in layouts if _has_layout(raw, lay)), False)
+            if match is not False:
+                first, want = raw, match
                 break
         if first is not None:
             break
