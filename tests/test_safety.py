@@ -42,10 +42,11 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
     assert 'tsm_estimator' in err.splitlines()[0]
     s = read_series(bag, [c.ESTIMATE, c.REFERENCE, c.COMMAND])
     # SIGKILL can land between the estimator's sends to its readers, so its last estimate
-    # may reach the controller and not the recorder. The controller publishes a reference
-    # for every estimate it acts on (and none on a trip): that is its last estimate.
+    # may reach the controller and not the recorder, or the recorder and not the
+    # controller. The controller publishes a reference for every estimate it acts on (and
+    # none on a trip): that is the last estimate it had.
     last_estimate = int(s[c.REFERENCE].stamps[-1])
-    assert last_estimate >= int(s[c.ESTIMATE].stamps[-1])
+    assert abs(last_estimate - int(s[c.ESTIMATE].stamps[-1])) <= 10_000_000
     cmd = s[c.COMMAND]
     after = cmd.stamps > last_estimate
     assert after.any(), 'no command after the estimator died'
