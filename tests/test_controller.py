@@ -111,3 +111,18 @@ def test_reference_derivatives_are_consistent(kind):
 def test_paper_reference():
     s = Reference().sample(1.25)
     assert s.position == pytest.approx(0.4 * math.sin(0.4 * math.pi * 1.25))
+
+
+def test_cascade_sets_the_actuator_from_the_joint_error_and_holds_it():
+    from tsm_controller.cascade import Cascade, CascadeParams
+    c = Cascade(CascadeParams(k_po=2.0, k_io=1.0, k_pa=0.5, k_da=0.01, r_i=0.02, r_o=0.025))
+    ref = ReferenceSample(0.1, 0.2, 0.0)
+    fb = Feedback(joint=Estimate(0.08, 0.0, 0.0), actuator=Estimate(0.09, 0.1, 0.0))
+    u = c.update(ref, fb)
+    e = 0.02
+    x_d = 1.25 * (0.1 + 2.0 * e + 1.0 * e * 0.01)
+    assert c.diagnostics()['x_demand'] == pytest.approx(x_d)
+    assert u == pytest.approx(0.5 * (x_d - 0.09) + 0.01 * (1.25 * 0.2 - 0.1))
+    assert not c.saturated
+    big = Cascade(CascadeParams(k_pa=100.0, u_max=0.3))
+    assert big.update(ref, fb) == 0.3 and big.saturated and big.diagnostics()['saturated'] == 1.0

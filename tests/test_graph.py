@@ -176,3 +176,18 @@ def test_the_rig_plant_through_the_graph_equals_the_offline_simulator(tmp_path, 
     state = series[c.PLANT_STATE]
     t1, t2 = state.column('position', 'tension_1'), state.column('position', 'tension_2')
     assert np.all(t1 >= 0) and np.all(t2 >= 0) and np.ptp(t2 - t1) > 1.0
+
+
+def test_the_tuned_controllers_of_the_comparison_through_the_graph(tmp_path):
+    """The comparison's tuned PID and cascade, nominal and varied, as tsm-launch runs them."""
+    from tsm_tools.compare import SCENARIOS, _scenario, controllers
+    work = tmp_path / 'work'
+    work.mkdir()
+    ctl, _ = controllers(work, 20.0)
+    for name in ('PID, tuned', 'cascade, tuned'):
+        for case in ('nominal', 'varied sheath'):
+            scenario = _scenario(work, ctl[name], SCENARIOS[case], 20.0).with_seed(0)
+            run = run_graph(scenario, duration=4.0, mode='lockstep', bag=tmp_path / f'{len(list(tmp_path.iterdir()))}',
+                            progress=False)
+            sim = simulate(scenario, duration=4.0)
+            assert run.mse_encoder == pytest.approx(sim.mse_encoder, rel=1e-9), (name, case)

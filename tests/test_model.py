@@ -31,6 +31,8 @@ VARIANTS = {
                            'adaptive_backstepping.projection': True, 'adaptive_backstepping.m_max': 0.05,
                            'adaptive_backstepping.dead_zone': 0.001},
         'tsm_estimator': {'kind': 'lowpass'}},
+    'rig-cascade': {'tsm_controller': {'kind': 'cascade', 'cascade.k_po': 32.0, 'cascade.k_pa': 0.5,
+                                       'cascade.k_da': 0.000625}},
 }
 
 
@@ -43,7 +45,7 @@ def scenario_with(tmp_path: Path, base: str, params: dict):
 def cases(tmp_path: Path):
     out = {name: load(name) for name in available()}
     for name, params in VARIANTS.items():
-        out[name] = scenario_with(tmp_path, 'experiment-varied', params)
+        out[name] = scenario_with(tmp_path, 'rig-experiment' if name.startswith('rig') else 'experiment-varied', params)
     return out
 
 

@@ -94,3 +94,12 @@ def test_the_rig_scenarios_table():
     for name, mse_enc, clipped in rows:
         r = simulate(load(name))
         assert (short(r.mse_encoder), str(r.saturated_controller)) == (mse_enc, clipped), name
+
+
+def test_the_controller_comparison():
+    from tsm_tools.compare import compare, lines
+    text = section('### Controllers compared on the rig plant')
+    block = re.search(r'\n    (MSE encoder \[rad²\].*?)\n\n', text, re.S).group(1)
+    expected = [line[4:] if line.startswith('    ') else line for line in block.splitlines()]
+    expected[0] = block.splitlines()[0]
+    assert [line.rstrip() for line in lines(compare())] == [line.rstrip() for line in expected]

@@ -27,6 +27,7 @@ setup(
             'tsm-replay = tsm_tools.replay:main',
             'tsm-bag-recover = tsm_tools.recover_cli:main',
             'tsm-characterize = tsm_tools.characterize:main',
+            'tsm-compare = tsm_tools.compare:main',
             'recorder_node = tsm_tools.recorder_node:main',
         ],
     },

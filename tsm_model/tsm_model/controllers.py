@@ -15,6 +15,14 @@ saturation awareness are documented in tsm_controller.adaptive_backstepping.
 
 PID: u = K_p·e + K_i·∫e dt + K_d·ė, e = y_r − y, integrator clamped to ±u_max/K_i.
 
+Cascade (beyond the paper; it uses the actuator encoder): an outer PI on the joint sets
+the actuator angle, an inner PD on the actuator encoder holds it,
+    x_d = (r_o/r_i)·(y_r + k_po·e + k_io·∫e dt),   ẋ_d = (r_o/r_i)·ẏ_r
+    u   = k_pa·(x_d − x) + k_da·(ẋ_d − ẋ),
+so the tendons' stretch and the sheath's dead band are taken up by the outer loop's
+integral and the inner loop works on the stiff actuator side. The integral is clamped to
+±x_int_max.
+
 Each law takes its state vector (N_STATE floats, updated in place) and returns
 (u, clipped): the command and whether the law itself clipped it to ±u_max.
 """
@@ -27,8 +35,8 @@ from typing import NamedTuple
 from tsm_model.engine import kernel
 from tsm_model.friction import shape_factor
 
-ADAPTIVE_BACKSTEPPING, PID = 0, 1
-KINDS = ('adaptive_backstepping', 'pid')
+ADAPTIVE_BACKSTEPPING, PID, CASCADE = 0, 1, 2
+KINDS = ('adaptive_backstepping', 'pid', 'cascade')
 N_STATE = 9
 # Adaptive backstepping: Θ̂ (3), m̂, D̂*, and ξ_1, ξ_2, ū and clipped (1.0/0.0) of the
 # last update.
@@ -38,7 +46,10 @@ AB_DIAGNOSTICS = ('theta_hat_1', 'theta_hat_2', 'theta_hat_3', 'm_hat', 'D_hat',
 # PID: the last error, the integral, clipped.
 ERROR, INTEGRAL, PID_CLIPPED = 0, 1, 2
 PID_DIAGNOSTICS = ('error', 'integral', 'saturated')
-DIAGNOSTICS = (AB_DIAGNOSTICS, PID_DIAGNOSTICS)
+# Cascade: the joint error, its integral, clipped, the actuator set-point.
+X_DEMAND = 3
+CASCADE_DIAGNOSTICS = ('error', 'integral', 'saturated', 'x_demand')
+DIAGNOSTICS = (AB_DIAGNOSTICS, PID_DIAGNOSTICS, CASCADE_DIAGNOSTICS)
 
 
 class AdaptiveCoeffs(NamedTuple):
@@ -60,6 +71,17 @@ class AdaptiveCoeffs(NamedTuple):
     D_max: float
     dead_zone: float
     saturation_aware: bool
+    u_max: float
+
+
+class CascadeCoeffs(NamedTuple):
+    period: float
+    k_po: float
+    k_io: float
+    k_pa: float
+    k_da: float
+    ratio: float        # r_o / r_i
+    x_int_max: float    # clamp of k_io·∫e [rad]
     u_max: float
 
 
@@ -138,6 +160,24 @@ def pid(p: PidCoeffs, s, y_r: float, yd_r: float, y: float, yd: float) -> tuple[
         s[INTEGRAL] = max(-limit, min(limit, s[INTEGRAL]))
     s[ERROR] = e
     u = p.kp * e + p.ki * s[INTEGRAL] + p.kd * de
+    clipped = abs(u) > p.u_max
+    s[PID_CLIPPED] = 1.0 if clipped else 0.0
+    return max(-p.u_max, min(p.u_max, u)), clipped
+
+
+@kernel
+def cascade(p: CascadeCoeffs, s, y_r: float, yd_r: float, x: float, xd: float, y: float
+            ) -> tuple[float, bool]:
+    """u_k from the reference, the actuator (x) and the joint (y) estimates at t_k."""
+    e = y_r - y
+    s[INTEGRAL] += e * p.period
+    if p.k_io > 0.0:
+        limit = p.x_int_max / p.k_io
+        s[INTEGRAL] = max(-limit, min(limit, s[INTEGRAL]))
+    s[ERROR] = e
+    x_d = p.ratio * (y_r + p.k_po * e + p.k_io * s[INTEGRAL])
+    s[X_DEMAND] = x_d
+    u = p.k_pa * (x_d - x) + p.k_da * (p.ratio * yd_r - xd)
     clipped = abs(u) > p.u_max
     s[PID_CLIPPED] = 1.0 if clipped else 0.0
     return max(-p.u_max, min(p.u_max, u)), clipped

@@ -53,6 +53,7 @@ class LoopCoeffs(NamedTuple):
     controller_kind: int
     adaptive: controllers.AdaptiveCoeffs
     pid: controllers.PidCoeffs
+    cascade: controllers.CascadeCoeffs
     m_hat_0: float
     D_hat_0: float
     reference: reference.ReferenceCoeffs
@@ -98,8 +99,10 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
         if lc.controller_kind == controllers.ADAPTIVE_BACKSTEPPING:
             u, clipped = controllers.adaptive_backstepping(lc.adaptive, ctl, y_r, yd_r, ydd_r,
                                                            xa, xda, xdda, yj, ydj)
-        else:
+        elif lc.controller_kind == controllers.PID:
             u, clipped = controllers.pid(lc.pid, ctl, y_r, yd_r, yj, ydj)
+        else:
+            u, clipped = controllers.cascade(lc.cascade, ctl, y_r, yd_r, xa, xda, yj)
         applied = plant.saturate(u, pc.u_max)
         if record:
             row = series[k]

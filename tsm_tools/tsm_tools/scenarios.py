@@ -174,9 +174,9 @@ def _check_rig(s: Scenario) -> None:
         'r_o': {'tsm_plant.joint.r_o': s.plant.joint.r_o},
         'cpr': {'tsm_plant.sensors.cpr': s.plant.sensors.cpr},
     }
-    if s.controller.kind == 'adaptive_backstepping':
-        values['r_i']['tsm_controller.adaptive_backstepping.r_i'] = ctl.r_i
-        values['r_o']['tsm_controller.adaptive_backstepping.r_o'] = ctl.r_o
+    if s.controller.kind in ('adaptive_backstepping', 'cascade'):
+        values['r_i'][f'tsm_controller.{s.controller.kind}.r_i'] = ctl.r_i
+        values['r_o'][f'tsm_controller.{s.controller.kind}.r_o'] = ctl.r_o
     if s.sim.feedback == 'sensors':
         values['period'][f'tsm_estimator.{s.estimator.kind}.period'] = s.estimator.period
         if s.estimator.kind == 'tilli':

@@ -96,6 +96,7 @@ def loop_coeffs(scenario: Scenario) -> loop.LoopCoeffs:
         truth_feedback=scenario.sim.feedback == 'truth',
         estimator_kind=estimators.KINDS.index(est.kind), estimator=getattr(est, est.kind).coeffs(),
         controller_kind=controllers.KINDS.index(ctl.kind), adaptive=ab.coeffs(), pid=ctl.pid.coeffs(),
+        cascade=ctl.cascade.coeffs(),
         m_hat_0=ab.m_hat_0, D_hat_0=ab.D_hat_0, reference=ctl.reference.coeffs())
 
 

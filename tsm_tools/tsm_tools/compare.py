@@ -1,0 +1,178 @@
+"""tsm-compare: controllers × rig scenarios on the compiled batch path.
+
+    tsm-compare [--duration S] [--json] [--write-params DIR]
+
+Controllers: the paper's adaptive law with the `rig-experiment` settings; the paper-style
+PID baseline (the `no-compensation` gains); a PID and the cascade controller, each tuned
+on the nominal scenario by :func:`tune` (a documented, deterministic search, not by hand).
+Scenarios: `rig-experiment` and five variations of it. Prints the MSE of every pair and
+the nominal case's MSE, max |e|, RMS torque and clipped commands, the paper's figures
+beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+from tsm_msgs_py.params import ParameterError
+from tsm_tools.cli import CliError, run
+from tsm_tools.scenarios import Scenario, ScenarioError, load
+from tsm_tools.simulator import TrialResult, simulate_batch
+
+PROG = 'tsm-compare'
+BASE = 'rig-experiment'
+SCENARIOS = {
+    'nominal': {},
+    'varied sheath': {'tsm_plant': {'configuration.mode': 'varied'}},
+    'disturbance A_d=0.2': {'tsm_plant': {'environment.A_d': 0.2}},
+    'amplitude 0.3 rad': {'tsm_controller': {'reference.amplitude': 0.3}},
+    'frequency 0.5 Hz': {'tsm_controller': {'reference.frequency': 0.5}},
+    'k_e x2': {'tsm_plant': {'environment.k_e': 0.837}},
+}
+# The paper's rig, trial 1 (Table I) and Fig. 7, beside the nominal and varied cases.
+PAPER = {'nominal': 2.1977e-4, 'varied sheath': 2.7876e-4}
+PAPER_BASELINE = 2.2e-3
+FIXED = {
+    'adaptive (paper law)': {},
+    'PID, paper-style baseline': {'kind': 'pid', 'pid.kp': 2.0, 'pid.ki': 2.0, 'pid.kd': 0.05},
+}
+# Tuned: the gains searched, from these starting values (the baseline's for the PID).
+TUNED = {
+    'PID, tuned': ('pid', {'kp': 2.0, 'ki': 2.0, 'kd': 0.05}),
+    'cascade, tuned': ('cascade', {'k_po': 1.0, 'k_io': 2.0, 'k_pa': 2.0, 'k_da': 0.02}),
+}
+
+
+def _scenario(work: Path, controller: dict, variation: dict, duration: float) -> Scenario:
+    sections = {node: dict(values) for node, values in variation.items()}
+    sections.setdefault('tsm_controller', {}).update(controller)
+    f = work / f'p{len(list(work.iterdir()))}.yaml'
+    f.write_text(yaml.safe_dump({n: {'ros__parameters': v} for n, v in sections.items()}))
+    return load(BASE, overrides=f)
+
+
+MAX_CLIPPED = 0.01     # tuning: a gain set that clips more than 1 % of its commands is refused
+
+
+def _cost(r: TrialResult) -> float:
+    """The tuning objective: encoder MSE, for a trial that stays finite and within the
+    actuator (a set that clips more than MAX_CLIPPED of its commands is bang-bang, not
+    a gain set)."""
+    if r.status != 'ok' or not math.isfinite(r.mse_encoder) or r.saturated_controller > MAX_CLIPPED * r.samples:
+        return math.inf
+    return r.mse_encoder
+
+
+def tune(kind: str, start: dict[str, float], work: Path, duration: float,
+         max_trials: int = 300) -> tuple[dict[str, float], int]:
+    """Coordinate search in log space on the nominal scenario's encoder MSE (:func:`_cost`).
+
+    From ``start``, each gain in turn is multiplied and divided by a factor f (4 at
+    first); the best of the two replaces it if it lowers the MSE. After a pass over all
+    gains with no improvement f becomes √f; the search ends when f < 1.1 or after
+    ``max_trials`` trials. Deterministic: the same start gives the same gains.
+    """
+    gains, factor, trials = dict(start), 4.0, 0
+
+    def evaluate(candidates: list[dict[str, float]]) -> list[float]:
+        scen = [_scenario(work, {'kind': kind, **{f'{kind}.{k}': v for k, v in g.items()}}, {}, duration)
+                for g in candidates]
+        return [_cost(r) for r in simulate_batch(scen, duration=duration)]
+
+    best = evaluate([gains])[0]
+    trials += 1
+    while factor >= 1.1 and trials < max_trials:
+        improved = False
+        for name in start:
+            candidates = [{**gains, name: gains[name] * factor}, {**gains, name: gains[name] / factor}]
+            costs = evaluate(candidates)
+            trials += 2
+            i = min(range(2), key=costs.__getitem__)
+            if costs[i] < best:
+                gains, best, improved = candidates[i], costs[i], True
+        if not improved:
+            factor = math.sqrt(factor)
+    return gains, trials
+
+
+def controllers(work: Path, duration: float) -> tuple[dict[str, dict], dict[str, int]]:
+    out = dict(FIXED)
+    spent = {}
+    for label, (kind, start) in TUNED.items():
+        gains, spent[label] = tune(kind, start, work, duration)
+        out[label] = {'kind': kind, **{f'{kind}.{k}': float(f'{v:.4g}') for k, v in gains.items()}}
+    return out, spent
+
+
+def compare(duration: float = 20.0) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        ctl, spent = controllers(work, duration)
+        pairs = [(c, s) for c in ctl for s in SCENARIOS]
+        results = simulate_batch([_scenario(work, ctl[c], SCENARIOS[s], duration) for c, s in pairs],
+                                 duration=duration)
+    table = {c: {} for c in ctl}
+    for (c, s), r in zip(pairs, results):
+        table[c][s] = {'mse_encoder': r.mse_encoder, 'max_abs_error': r.max_abs_error_encoder,
+                       'rms_torque': r.rms_torque, 'clipped': r.saturated_controller, 'status': r.status}
+    return {'controllers': ctl, 'tuning_trials': spent, 'results': table}
+
+
+def lines(c: dict) -> list[str]:
+    scen = list(SCENARIOS)
+    out = ['MSE encoder [rad²], 20 s, seed 0; base scenario ' + BASE,
+           f"{'controller':28s}" + ''.join(f'{s:>21s}' for s in scen)]
+    for name, row in c['results'].items():
+        out.append(f'{name:28s}' + ''.join(
+            f"{row[s]['mse_encoder']:>21.3e}" if row[s]['status'] == 'ok' else f"{row[s]['status']:>21s}" for s in scen))
+    out.append(f"{'paper (its rig, trial 1)':28s}" + ''.join(
+        f"{PAPER[s]:>21.3e}" if s in PAPER else f"{'':>21s}" for s in scen))
+    out.append(f"{'paper, no compensation':28s}{PAPER_BASELINE:>21.3e}")
+    out.append('nominal: MSE, max |e| [rad], RMS torque [N·m], commands the controller clipped (of 2000)')
+    for name, row in c['results'].items():
+        r = row['nominal']
+        out.append(f"{name:28s}{r['mse_encoder']:>12.3e}{r['max_abs_error']:>9.4f}{r['rms_torque']:>9.4f}"
+                   f"{r['clipped']:>6d}")
+    out.append('tuned gains: ' + '; '.join(
+        f"{name}: " + ', '.join(f'{k.split(".")[1]}={v:g}' for k, v in ctl.items() if k != 'kind')
+        + f' ({c["tuning_trials"][name]} trials)'
+        for name, ctl in c['controllers'].items() if name in TUNED))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument('--duration', type=float, default=20.0, help='sim time per trial [s]')
+    ap.add_argument('--json', action='store_true', help='print one JSON object')
+    ap.add_argument('--write-params', type=Path,
+                    help='write each controller as a parameter file tsm-sim and tsm-launch take')
+    args = ap.parse_args(argv)
+
+    def body() -> int:
+        if not args.duration > 0:
+            raise CliError(f'--duration must be > 0 (got {args.duration})')
+        c = compare(args.duration)
+        if args.write_params:
+            args.write_params.mkdir(parents=True, exist_ok=True)
+            for name, values in c['controllers'].items():
+                slug = ''.join(ch if ch.isalnum() else '-' for ch in name.lower()).strip('-')
+                (args.write_params / f'{slug}.yaml').write_text(
+                    yaml.safe_dump({'tsm_controller': {'ros__parameters': values or {'kind': 'adaptive_backstepping'}}}))
+        if args.json:
+            print(json.dumps(c))
+            return 0
+        print('\n'.join(lines(c)))
+        return 0
+
+    return run(PROG, body, ScenarioError, ParameterError, OSError)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
