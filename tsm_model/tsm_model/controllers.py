@@ -144,6 +144,16 @@ def adaptive_backstepping(p: AdaptiveCoeffs, s, y_r: float, yd_r: float, ydd_r: 
 
 
 @kernel
+def integrate(s, e: float, period: float, gain: float, bound: float) -> None:
+    """ERROR := e, INTEGRAL += e·T, clamped so that gain·INTEGRAL stays within ±bound."""
+    s[INTEGRAL] += e * period
+    if gain > 0.0:
+        limit = bound / gain
+        s[INTEGRAL] = max(-limit, min(limit, s[INTEGRAL]))
+    s[ERROR] = e
+
+
+@kernel
 def pid_reset(s) -> None:
     for i in range(len(s)):
         s[i] = 0.0
@@ -154,11 +164,7 @@ def pid(p: PidCoeffs, s, y_r: float, yd_r: float, y: float, yd: float) -> tuple[
     """u_k from the reference and the joint estimate at t_k."""
     e = y_r - y
     de = yd_r - yd
-    s[INTEGRAL] += e * p.period
-    if p.ki > 0.0:
-        limit = p.u_max / p.ki
-        s[INTEGRAL] = max(-limit, min(limit, s[INTEGRAL]))
-    s[ERROR] = e
+    integrate(s, e, p.period, p.ki, p.u_max)
     u = p.kp * e + p.ki * s[INTEGRAL] + p.kd * de
     clipped = abs(u) > p.u_max
     s[PID_CLIPPED] = 1.0 if clipped else 0.0
@@ -170,11 +176,7 @@ def cascade(p: CascadeCoeffs, s, y_r: float, yd_r: float, x: float, xd: float, y
             ) -> tuple[float, bool]:
     """u_k from the reference, the actuator (x) and the joint (y) estimates at t_k."""
     e = y_r - y
-    s[INTEGRAL] += e * p.period
-    if p.k_io > 0.0:
-        limit = p.x_int_max / p.k_io
-        s[INTEGRAL] = max(-limit, min(limit, s[INTEGRAL]))
-    s[ERROR] = e
+    integrate(s, e, p.period, p.k_io, p.x_int_max)
     x_d = p.ratio * (y_r + p.k_po * e + p.k_io * s[INTEGRAL])
     s[X_DEMAND] = x_d
     u = p.k_pa * (x_d - x) + p.k_da * (p.ratio * yd_r - xd)
