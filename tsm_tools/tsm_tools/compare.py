@@ -19,6 +19,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from tsm_msgs_py.params import ParameterError
@@ -39,8 +40,9 @@ SCENARIOS = {
 # The paper's rig, trial 1 (Table I) and Fig. 7, beside the nominal and varied cases.
 PAPER = {'nominal': 2.1977e-4, 'varied sheath': 2.7876e-4}
 PAPER_BASELINE = 2.2e-3
+ADAPTIVE = 'adaptive (paper law)'
 FIXED = {
-    'adaptive (paper law)': {},
+    ADAPTIVE: {},
     'PID, paper-style baseline': {'kind': 'pid', 'pid.kp': 2.0, 'pid.ki': 2.0, 'pid.kd': 0.05},
 }
 # Tuned: the gains searched, from these starting values (the baseline's for the PID).
@@ -118,11 +120,22 @@ def compare(duration: float = 20.0) -> dict:
         pairs = [(c, s) for c in ctl for s in SCENARIOS]
         results = simulate_batch([_scenario(work, ctl[c], SCENARIOS[s], duration) for c, s in pairs],
                                  duration=duration)
+        adaptive = simulate_batch([_scenario(work, ctl[ADAPTIVE], SCENARIOS[s], duration) for s in SCENARIOS],
+                                  duration=duration, series=True)
     table = {c: {} for c in ctl}
     for (c, s), r in zip(pairs, results):
         table[c][s] = {'mse_encoder': r.mse_encoder, 'max_abs_error': r.max_abs_error_encoder,
                        'rms_torque': r.rms_torque, 'clipped': r.saturated_controller, 'status': r.status}
-    return {'controllers': ctl, 'tuning_trials': spent, 'results': table}
+    scenario = load(BASE).controller.adaptive_backstepping
+    bounds = {s: at_bounds(r, scenario) for s, r in zip(SCENARIOS, adaptive)}
+    return {'controllers': ctl, 'tuning_trials': spent, 'results': table, 'adaptive_at_bounds': bounds}
+
+
+def at_bounds(r: TrialResult, p) -> dict[str, float]:
+    """Share of samples at which m̂ and D̂* sit on a projection bound."""
+    m, d = r.diagnostics['m_hat'], r.diagnostics['D_hat']
+    on = lambda v, lo, hi: float(np.mean(np.isclose(v, lo, rtol=0, atol=1e-12) | np.isclose(v, hi, rtol=0, atol=1e-12)))
+    return {'m_hat': on(m, p.m_min, p.m_max), 'D_hat': on(d, 0.0, p.D_max)}
 
 
 def lines(c: dict) -> list[str]:
@@ -140,6 +153,9 @@ def lines(c: dict) -> list[str]:
         r = row['nominal']
         out.append(f"{name:28s}{r['mse_encoder']:>12.3e}{r['max_abs_error']:>9.4f}{r['rms_torque']:>9.4f}"
                    f"{r['clipped']:>6d}")
+    bounds = c['adaptive_at_bounds']
+    out.append('adaptive law, share of samples with m̂ / D̂* at a projection bound: ' + ', '.join(
+        f"{s} {b['m_hat']:.0%}/{b['D_hat']:.0%}" for s, b in bounds.items()))
     out.append('tuned gains: ' + '; '.join(
         f"{name}: " + ', '.join(f'{k.split(".")[1]}={v:g}' for k, v in ctl.items() if k != 'kind')
         + f' ({c["tuning_trials"][name]} trials)'
