@@ -2,8 +2,9 @@
 
     tsm-compare [--duration S] [--json] [--write-params DIR]
 
-Controllers: the paper's adaptive law with the `rig-experiment` settings; the paper-style
-PID baseline (the `no-compensation` gains); a PID and the cascade controller, each tuned
+Controllers: the paper's adaptive law with the `rig-experiment` settings (bounds from the
+rig's physics) and with the bounds of the `experiment` scenario (chosen on the rigid
+model); the paper-style PID baseline (the `no-compensation` gains); a PID and the cascade controller, each tuned
 on the nominal scenario by :func:`tune` (a documented, deterministic search, not by hand).
 Scenarios: `rig-experiment` and five variations of it. Prints the MSE of every pair and
 the nominal case's MSE, max |e|, RMS torque and clipped commands, the paper's figures
@@ -40,9 +41,12 @@ SCENARIOS = {
 # The paper's rig, trial 1 (Table I) and Fig. 7, beside the nominal and varied cases.
 PAPER = {'nominal': 2.1977e-4, 'varied sheath': 2.7876e-4}
 PAPER_BASELINE = 2.2e-3
-ADAPTIVE = 'adaptive (paper law)'
+ADAPTIVE = 'adaptive, physics bounds'
+RIGID_BOUNDS = 'adaptive, rigid-model bounds'
 FIXED = {
-    ADAPTIVE: {},
+    ADAPTIVE: {},      # the rig-experiment settings
+    RIGID_BOUNDS: {'adaptive_backstepping.m_min': 0.01, 'adaptive_backstepping.m_max': 0.08,
+                   'adaptive_backstepping.m_hat_0': 0.0, 'adaptive_backstepping.D_max': 0.3},
     'PID, paper-style baseline': {'kind': 'pid', 'pid.kp': 2.0, 'pid.ki': 2.0, 'pid.kd': 0.05},
 }
 # Tuned: the gains searched, from these starting values (the baseline's for the PID).
@@ -120,14 +124,17 @@ def compare(duration: float = 20.0) -> dict:
         pairs = [(c, s) for c in ctl for s in SCENARIOS]
         results = simulate_batch([_scenario(work, ctl[c], SCENARIOS[s], duration) for c, s in pairs],
                                  duration=duration)
-        adaptive = simulate_batch([_scenario(work, ctl[ADAPTIVE], SCENARIOS[s], duration) for s in SCENARIOS],
+        laws = (ADAPTIVE, RIGID_BOUNDS)
+        adaptive = simulate_batch([_scenario(work, ctl[a], SCENARIOS[s], duration) for a in laws for s in SCENARIOS],
                                   duration=duration, series=True)
+        params = [_scenario(work, ctl[a], {}, duration).controller.adaptive_backstepping for a in laws]
     table = {c: {} for c in ctl}
     for (c, s), r in zip(pairs, results):
         table[c][s] = {'mse_encoder': r.mse_encoder, 'max_abs_error': r.max_abs_error_encoder,
                        'rms_torque': r.rms_torque, 'clipped': r.saturated_controller, 'status': r.status}
-    scenario = load(BASE).controller.adaptive_backstepping
-    bounds = {s: at_bounds(r, scenario) for s, r in zip(SCENARIOS, adaptive)}
+    n = len(SCENARIOS)
+    bounds = {a: {s: at_bounds(r, params[i]) for s, r in zip(SCENARIOS, adaptive[i * n:(i + 1) * n])}
+              for i, a in enumerate(laws)}
     return {'controllers': ctl, 'tuning_trials': spent, 'results': table, 'adaptive_at_bounds': bounds}
 
 
@@ -153,9 +160,9 @@ def lines(c: dict) -> list[str]:
         r = row['nominal']
         out.append(f"{name:28s}{r['mse_encoder']:>12.3e}{r['max_abs_error']:>9.4f}{r['rms_torque']:>9.4f}"
                    f"{r['clipped']:>6d}")
-    bounds = c['adaptive_at_bounds']
-    out.append('adaptive law, share of samples with m̂ / D̂* at a projection bound: ' + ', '.join(
-        f"{s} {b['m_hat']:.0%}/{b['D_hat']:.0%}" for s, b in bounds.items()))
+    out.append('share of samples with m̂ / D̂* at a projection bound:')
+    for law, bounds in c['adaptive_at_bounds'].items():
+        out.append(f'  {law}: ' + ', '.join(f"{s} {b['m_hat']:.0%}/{b['D_hat']:.0%}" for s, b in bounds.items()))
     out.append('tuned gains: ' + '; '.join(
         f"{name}: " + ', '.join(f'{k.split(".")[1]}={v:g}' for k, v in ctl.items() if k != 'kind')
         + f' ({c["tuning_trials"][name]} trials)'
