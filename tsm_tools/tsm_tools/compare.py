@@ -1,6 +1,6 @@
 """tsm-compare: controllers × rig scenarios on the compiled batch path.
 
-    tsm-compare [--duration S] [--json] [--write-params DIR]
+    tsm-compare [--duration S] [--json] [--plot DIR] [--write-params DIR]
 
 Controllers: the paper's adaptive law with the `rig-experiment` settings (bounds from the
 rig's physics) and with the bounds of the `experiment` scenario (chosen on the rigid
@@ -170,10 +170,40 @@ def lines(c: dict) -> list[str]:
     return out
 
 
+def plot(c: dict, out: Path) -> Path:
+    """MSE of every controller on every scenario, log scale, the paper's figures as lines."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    out.mkdir(parents=True, exist_ok=True)
+    scen, names = list(SCENARIOS), list(c['results'])
+    width = 0.8 / len(names)
+    fig, ax = plt.subplots(figsize=(11, 4.5))
+    for i, name in enumerate(names):
+        values = [c['results'][name][s]['mse_encoder'] for s in scen]
+        ax.bar(np.arange(len(scen)) + (i - (len(names) - 1) / 2) * width, values, width, label=name)
+    for k, s in enumerate(scen):
+        if s in PAPER:
+            ax.plot([k - 0.45, k + 0.45], [PAPER[s]] * 2, 'k-', lw=1.5)
+    ax.axhline(PAPER_BASELINE, color='grey', ls='--', lw=1, label='paper, no compensation')
+    ax.plot([], [], 'k-', lw=1.5, label="paper's rig, trial 1")
+    ax.set_yscale('log')
+    ax.set_xticks(np.arange(len(scen)), scen, fontsize=8)
+    ax.set(ylabel='MSE encoder [rad²]', title=f'controllers on the rig plant ({BASE} and variations, 20 s, seed 0)')
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3, axis='y')
+    path = out / 'rig-comparison.png'
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     ap.add_argument('--duration', type=float, default=20.0, help='sim time per trial [s]')
     ap.add_argument('--json', action='store_true', help='print one JSON object')
+    ap.add_argument('--plot', type=Path, help='write the comparison figure to this folder')
     ap.add_argument('--write-params', type=Path,
                     help='write each controller as a parameter file tsm-sim and tsm-launch take')
     args = ap.parse_args(argv)
@@ -182,6 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         if not args.duration > 0:
             raise CliError(f'--duration must be > 0 (got {args.duration})')
         c = compare(args.duration)
+        if args.plot:
+            print(f'wrote {plot(c, args.plot)}', file=sys.stderr)
         if args.write_params:
             args.write_params.mkdir(parents=True, exist_ok=True)
             for name, values in c['controllers'].items():
