@@ -74,10 +74,13 @@ class _InterpretedModule:
         return value
 
 
+def check(engine: str) -> None:
+    """Refuse an engine name that is not one of ENGINES."""
+    if engine not in ENGINES:
+        raise ValueError(f'engine must be one of {", ".join(ENGINES)} (got {engine!r})')
+
+
 def select(fn: Callable, engine: str) -> Callable:
     """``fn`` compiled (``compiled``) or interpreted (``python``)."""
-    if engine == 'compiled':
-        return _KERNELS[_name(fn)]
-    if engine == 'python':
-        return python(fn)
-    raise ValueError(f'engine must be one of {", ".join(ENGINES)} (got {engine!r})')
+    check(engine)
+    return _KERNELS[_name(fn)] if engine == 'compiled' else python(fn)

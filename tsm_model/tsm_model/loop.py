@@ -14,7 +14,7 @@ from typing import NamedTuple
 from tsm_model import controllers, estimators, plant, reference, sensors
 from tsm_model.engine import kernel
 from tsm_model.friction import FrictionCoeffs
-from tsm_model.plant import XD, YD, ZETA, X, Y, JointCoeffs, RigCoeffs
+from tsm_model.plant import YD, ZETA, Y, JointCoeffs, RigCoeffs
 from tsm_model.sensors import ConfigurationCoeffs
 
 COLUMNS = ('t', 'y_r', 'yd_r', 'y_enc', 'x_enc', 'y', 'yd', 'x', 'xd', 'zeta', 'scale',
@@ -67,7 +67,6 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
     """
     fr, jp, rc, cfg, enc = pc.friction, pc.joint, pc.rig, pc.configuration, pc.encoders
     h = pc.h
-    k_ratio = jp.ratio
     estimators.reset(lc.estimator_kind, est_a, 0.0)
     estimators.reset(lc.estimator_kind, est_j, 0.0)
     if lc.controller_kind == controllers.ADAPTIVE_BACKSTEPPING:
@@ -82,10 +81,7 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
     for k in range(n):
         t = (k * lc.period_ns) / 1e9
         y, yd, zeta = s[Y], s[YD], s[ZETA]
-        if rc.compliant:
-            x, xd, xdd = s[X], s[XD], held
-        else:
-            x, xd, xdd = k_ratio * y, k_ratio * yd, k_ratio * held
+        x, xd, xdd = plant.actuator(jp, rc, s, held)
         x_enc = sensors.encoder_count(x, enc.phase_actuator, enc.resolution,
                                       enc.zero_actuator) * enc.resolution
         y_enc = sensors.encoder_count(y, enc.phase_joint, enc.resolution, enc.zero_joint) * enc.resolution

@@ -119,6 +119,15 @@ def terms(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: fl
 
 
 @kernel
+def actuator(p: JointCoeffs, rc: RigCoeffs, s, held: float) -> tuple[float, float, float]:
+    """(x_i, ẋ_i, ẍ_i): a state of its own when compliant, (r_o/r_i)·y otherwise; ``held``
+    is the held acceleration (the actuator's, or the joint's)."""
+    if rc.compliant:
+        return s[X], s[XD], held
+    return p.ratio * s[Y], p.ratio * s[YD], p.ratio * held
+
+
+@kernel
 def rhs(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: float, s,
         held: float, u: float, scale: float, out) -> None:
     """ṡ into ``out``."""

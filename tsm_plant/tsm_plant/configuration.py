@@ -47,14 +47,14 @@ class SheathConfiguration:
         self._freq = rng.uniform(0.2, 1.0, k) * params.f_max
         self._phase = rng.uniform(0.0, 2 * math.pi, k)
         amp = rng.uniform(0.5, 1.0, k)
-        self._tones = tuple(zip((2 * math.pi * self._freq).tolist(), self._phase.tolist(),
+        self.tone_rows = tuple(zip((2 * math.pi * self._freq).tolist(), self._phase.tolist(),
                                 (amp / amp.sum()).tolist()))
         mid, half = 0.5 * (params.theta_max + params.theta_min), 0.5 * (params.theta_max - params.theta_min)
         self.coeffs = ConfigurationCoeffs(params.mode == 'varied', params.mu, params.theta_0, self._norm, mid, half)
-        self.tones = np.array(self._tones, dtype=float).reshape(-1, 3)   # rows (ω_k, φ_k, a_k)
+        self.tones = np.array(self.tone_rows, dtype=float).reshape(-1, 3)   # rows (ω_k, φ_k, a_k)
 
     def theta(self, t: float) -> float:
-        return _theta(self.coeffs, self._tones, t)
+        return _theta(self.coeffs, self.tone_rows, t)
 
     def scale(self, t: float) -> float:
-        return _scale(self.coeffs, self._tones, t)
+        return _scale(self.coeffs, self.tone_rows, t)

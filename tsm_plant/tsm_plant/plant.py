@@ -22,7 +22,7 @@ from tsm_plant.configuration import ConfigurationParams, SheathConfiguration
 from tsm_plant.friction import FrictionParams
 from tsm_plant.sensors import Encoder, Loadcells, SensorParams
 
-_disturbance, _saturate = python(model.disturbance), python(model.saturate)
+_disturbance, _saturate, _actuator = (python(f) for f in (model.disturbance, model.saturate, model.actuator))
 
 
 class PlantFault(RuntimeError):
@@ -157,19 +157,21 @@ class TsmPlant:
         self.configuration = SheathConfiguration(self.params.configuration, rng=config_rng)
         self.actuator_encoder = Encoder(self.params.sensors, rng=phase_rng)
         self.joint_encoder = Encoder(self.params.sensors, rng=phase_rng)
-        self.loadcells = Loadcells(self.params.sensors, r_i=self.params.joint.r_i, rng=noise_rng)
+        self.loadcells = Loadcells(self.params.sensors, rng=noise_rng)
         self.step_index = 0
         self.saturations = 0
-        self.engine = engine
         self._step, self._terms = select(model.step, engine), select(model.terms, engine)
         n = model.N_RIG_STATE if self.params.tendon.compliant else model.N_STATE
+        # The state vector, the integrator's work vectors and the sheath path's tones, as
+        # the engine takes them (arrays compiled, lists and tuples interpreted).
         if engine == 'compiled':
             self._s, self._work = np.zeros(n), np.zeros((model.N_WORK, n))
-            self._tones = self.configuration.tones
+            self.tones = self.configuration.tones
         else:
             self._s = [0.0] * n
             self._work = [[0.0] * n for _ in range(model.N_WORK)]
-            self._tones = self.configuration._tones
+            self.tones = self.configuration.tone_rows
+        self._sampled: tuple[int, float, dict[str, float]] | None = None   # step, s_c, terms
         self._ydd = 0.0          # the held acceleration (docs: tsm_model.plant)
         self._u = 0.0
         self._h = self.params.period / self.params.substeps
@@ -180,7 +182,7 @@ class TsmPlant:
     def _warm(self) -> None:
         """Compile (or load from the cache) the kernels now, not at the first sample."""
         s, work = self._s.copy(), self._work.copy()
-        self._step(self._fr, self._jp, self._rc, self.configuration.coeffs, self._tones, s, 0.0,
+        self._step(self._fr, self._jp, self._rc, self.configuration.coeffs, self.tones, s, 0.0,
                    0.0, self._h, 1, 0.0, work)
         self._terms(self._fr, self._jp, self._rc, 0.0, 0.0, s, 0.0, 0.0, 1.0)
 
@@ -195,21 +197,24 @@ class TsmPlant:
         self.params = params
         self._fr, self._jp = params.friction.coeffs(), joint_coeffs(params)
         self._rc = rig_coeffs(params, self.configuration.coeffs.norm)
-        self._ratio = self._jp.ratio
-        self.loadcells.r_i = params.joint.r_i
+        self._sampled = None
 
     def coeffs(self) -> PlantCoeffs:
         """Everything the closed-loop kernel needs of this plant (tsm_model.loop)."""
         a, j = self.actuator_encoder, self.joint_encoder
-        enc = EncoderCoeffs(a.resolution, a.phase, a._zero, j.phase, j._zero)
+        enc = EncoderCoeffs(a.resolution, a.phase, a.zero, j.phase, j.zero)
         return PlantCoeffs(self._fr, self._jp, self._rc, self.configuration.coeffs, enc,
                            self.params.u_max, self.params.substeps, self._h)
+
+    def buffers(self):
+        """The state and work vectors the model kernels integrate in place (tsm_model.loop)."""
+        return self._s, self._work
 
     def set_state(self, *, y: float = 0.0, yd: float = 0.0, zeta: float = 0.0) -> None:
         """Start from a given joint angle, velocity and friction state (default: all zero)."""
         s = self._s
         s[model.Y], s[model.YD], s[model.ZETA] = float(y), float(yd), float(zeta)
-        self._ydd = 0.0
+        self._ydd, self._sampled = 0.0, None
 
     @property
     def t(self) -> float:
@@ -236,32 +241,35 @@ class TsmPlant:
             self.saturations += 1
         self._u = applied
         t0 = self.t
-        held = self._step(self._fr, self._jp, self._rc, self.configuration.coeffs, self._tones,
+        self._sampled = None
+        held = self._step(self._fr, self._jp, self._rc, self.configuration.coeffs, self.tones,
                           self._s, self._ydd, t0, self._h, self.params.substeps, applied, self._work)
         if not all(math.isfinite(v) for v in self._s) or not math.isfinite(held):
             raise PlantFault(f'plant state became non-finite at t = {t0 + self.params.period:.3f} s')
         self._ydd = float(held)
         self.step_index += 1
 
+    def _sample(self) -> tuple[float, dict[str, float]]:
+        """s_c and the right-hand side's terms at the current sample, evaluated once a sample
+        (truth and measurement both need them)."""
+        if self._sampled is None or self._sampled[0] != self.step_index:
+            t = self.t
+            sc = self.configuration.scale(t)
+            values = self._terms(self._fr, self._jp, self._rc, t, t, self._s, self._ydd, self._u, sc)
+            self._sampled = (self.step_index, sc, dict(zip(model.TERMS, (float(v) for v in values))))
+        return self._sampled[1], self._sampled[2]
+
     def terms(self) -> dict[str, float]:
         """The right-hand side's terms at the current sample (tsm_model.plant.TERMS)."""
-        t = self.t
-        values = self._terms(self._fr, self._jp, self._rc, t, t, self._s, self._ydd, self._u,
-                             self.configuration.scale(t))
-        return dict(zip(model.TERMS, (float(v) for v in values)))
+        return dict(self._sample()[1])
 
     def truth(self) -> Truth:
         """Ground truth at the current sample t_k."""
         t = self.t
-        sc = self.configuration.scale(t)
+        sc, terms = self._sample()
         y, yd, zeta = self.state
-        terms = self.terms()
-        if self._rc.compliant:
-            s = self._s
-            x, xd, xdd, ydd = float(s[model.X]), float(s[model.XD]), self._ydd, terms['ydd']
-        else:
-            k = self._ratio
-            x, xd, xdd, ydd = k * y, k * yd, k * self._ydd, self._ydd
+        x, xd, xdd = (float(v) for v in _actuator(self._jp, self._rc, self._s, self._ydd))
+        ydd = terms['ydd'] if self._rc.compliant else self._ydd
         return Truth(t=t, y=y, yd=yd, ydd=ydd, x=x, xd=xd, xdd=xdd, zeta=zeta,
                      friction=terms['friction'], distal_torque=terms['distal_torque'],
                      environment_torque=self.params.environment.k_e * y,
@@ -271,9 +279,8 @@ class TsmPlant:
 
     def measure(self) -> Measurement:
         """Encoder and loadcell readings at the current sample t_k."""
-        terms = self.terms()
+        terms = self._sample()[1]
         t1, t2 = self.loadcells.read(terms['tension_1'], terms['tension_2'])
-        y = self.state[0]
-        x = float(self._s[model.X]) if self._rc.compliant else self._ratio * y
+        x = float(_actuator(self._jp, self._rc, self._s, self._ydd)[0])
         return Measurement(t=self.t, actuator=self.actuator_encoder.read(x),
-                           joint=self.joint_encoder.read(y), tension_1=t1, tension_2=t2)
+                           joint=self.joint_encoder.read(self.state[0]), tension_1=t1, tension_2=t2)

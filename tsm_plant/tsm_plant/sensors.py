@@ -40,10 +40,10 @@ class Encoder:
         self.resolution = encoder_resolution(params)
         use_phase = params.random_phase and rng is not None
         self.phase = float(rng.uniform(0.0, self.resolution)) if use_phase else 0.0
-        self._zero = math.floor(self.phase / self.resolution)
+        self.zero = math.floor(self.phase / self.resolution)   # counts at power-up
 
     def count(self, angle: float) -> int:
-        return _count(angle, self.phase, self.resolution, self._zero)
+        return _count(angle, self.phase, self.resolution, self.zero)
 
     def read(self, angle: float) -> float:
         return self.count(angle) * self.resolution
@@ -52,9 +52,8 @@ class Encoder:
 class Loadcells:
     """The proximal tendon tensions T_1, T_2 the plant models, plus Gaussian noise."""
 
-    def __init__(self, params: SensorParams, *, r_i: float, rng: np.random.Generator) -> None:
+    def __init__(self, params: SensorParams, *, rng: np.random.Generator) -> None:
         self.params = params
-        self.r_i = r_i
         self._rng = rng
 
     def read(self, t1: float, t2: float) -> tuple[float, float]:

@@ -24,8 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from tsm_model import controllers, estimators, loop
-from tsm_model.engine import ENGINES, select
-from tsm_model.plant import N_RIG_STATE, N_STATE, N_WORK
+from tsm_model.engine import check, select
 from tsm_plant.plant import PlantFault, TsmPlant
 from tsm_tools.analysis import mse
 from tsm_tools.scenarios import Scenario
@@ -82,11 +81,6 @@ class SimResult:
                 'saturated_controller': self.saturated_controller}
 
 
-def _check_engine(engine: str) -> None:
-    if engine not in ENGINES:
-        raise ValueError(f'engine must be one of {", ".join(ENGINES)} (got {engine!r})')
-
-
 def loop_coeffs(scenario: Scenario) -> loop.LoopCoeffs:
     """The estimator, controller and reference of ``scenario`` as the loop kernel takes them."""
     ctl, est = scenario.controller, scenario.estimator
@@ -100,28 +94,24 @@ def loop_coeffs(scenario: Scenario) -> loop.LoopCoeffs:
         m_hat_0=ab.m_hat_0, D_hat_0=ab.D_hat_0, reference=ctl.reference.coeffs())
 
 
-def _buffers(engine: str, rows: int, n_state: int):
-    if engine == 'compiled':
-        return (np.zeros(n_state), np.zeros((N_WORK, n_state)), np.zeros(estimators.N_STATE),
-                np.zeros(estimators.N_STATE), np.zeros(controllers.N_STATE),
-                np.zeros((rows, loop.N_COLUMNS)))
-    return ([0.0] * n_state, [[0.0] * n_state for _ in range(N_WORK)], [0.0] * estimators.N_STATE,
-            [0.0] * estimators.N_STATE, [0.0] * controllers.N_STATE,
-            np.zeros((rows, loop.N_COLUMNS)))
+def _law_states(engine: str):
+    """The two estimators' and the controller's state vectors, as the engine takes them."""
+    make = np.zeros if engine == 'compiled' else (lambda n: [0.0] * n)
+    return make(estimators.N_STATE), make(estimators.N_STATE), make(controllers.N_STATE)
 
 
 def run_trial(scenario: Scenario, duration: float | None = None, *, engine: str = 'compiled',
               series: bool = False) -> TrialResult:
     """One closed-loop trial of ``scenario`` (its own seed)."""
-    _check_engine(engine)
+    check(engine)
     duration = scenario.sim.duration if duration is None else duration
     n = int(round(duration / scenario.plant.period))
     plant = TsmPlant(scenario.plant, engine=engine)
-    tones = plant.configuration.tones if engine == 'compiled' else plant.configuration._tones
-    n_state = N_RIG_STATE if scenario.plant.tendon.compliant else N_STATE
-    s, work, est_a, est_j, ctl, rows = _buffers(engine, n if series else 0, n_state)
+    s, work = plant.buffers()
+    est_a, est_j, ctl = _law_states(engine)
+    rows = np.zeros((n if series else 0, loop.N_COLUMNS))
     status, done, e2_enc, e2, max_enc, max_e, u2, sat_ctl, sat_plant = select(loop.trial, engine)(
-        n, plant.coeffs(), loop_coeffs(scenario), tones, s, work, est_a, est_j, ctl, rows)
+        n, plant.coeffs(), loop_coeffs(scenario), plant.tones, s, work, est_a, est_j, ctl, rows)
     kind = scenario.controller.kind
     result = TrialResult(
         scenario=scenario.name, seed=scenario.plant.seed, controller=kind, samples=int(done),
@@ -151,7 +141,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, duration: float | None = No
     ``workers`` > 1 spreads chunks of ``chunk`` trials over that many processes; the
     results come back in the order of ``scenarios`` and equal those of one worker.
     """
-    _check_engine(engine)
+    check(engine)
     if workers < 1:
         raise ValueError(f'workers must be >= 1 (got {workers})')
     if workers == 1 or len(scenarios) <= 1:
