@@ -26,3 +26,11 @@ def test_bad_duration_is_one_line(capsys):
         main(['--duration', '0'])
     assert stop.value.code == 2
     assert capsys.readouterr().err.strip() == 'tsm-compare: error: --duration must be > 0 (got 0.0)'
+
+
+def test_override_values_are_checked_like_a_file():
+    from tsm_tools.scenarios import ScenarioError
+    s = load('rig-experiment', values={'tsm_controller': {'kind': 'pid', 'pid.kp': 3.0}})
+    assert (s.controller.kind, s.controller.pid.kp) == ('pid', 3.0)
+    with pytest.raises(ScenarioError, match=r'parameter tsm_controller.pid.kp = -1.0 is invalid'):
+        load('rig-experiment', values={'tsm_controller': {'pid.kp': -1.0}})

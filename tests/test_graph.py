@@ -181,12 +181,10 @@ def test_the_rig_plant_through_the_graph_equals_the_offline_simulator(tmp_path, 
 def test_the_tuned_controllers_of_the_comparison_through_the_graph(tmp_path):
     """The comparison's tuned PID and cascade, nominal and varied, as tsm-launch runs them."""
     from tsm_tools.compare import SCENARIOS, _scenario, controllers
-    work = tmp_path / 'work'
-    work.mkdir()
-    ctl, _ = controllers(work, 20.0)
+    ctl, _ = controllers(20.0)
     for name in ('PID, tuned', 'cascade, tuned'):
         for case in ('nominal', 'varied sheath'):
-            scenario = _scenario(work, ctl[name], SCENARIOS[case], 20.0).with_seed(0)
+            scenario = _scenario(ctl[name], SCENARIOS[case]).with_seed(0)
             run = run_graph(scenario, duration=4.0, mode='lockstep', bag=tmp_path / f'{len(list(tmp_path.iterdir()))}',
                             progress=False)
             sim = simulate(scenario, duration=4.0)

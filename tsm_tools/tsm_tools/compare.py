@@ -17,7 +17,6 @@ import argparse
 import json
 import math
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -56,12 +55,11 @@ TUNED = {
 }
 
 
-def _scenario(work: Path, controller: dict, variation: dict, duration: float) -> Scenario:
+def _scenario(controller: dict, variation: dict) -> Scenario:
+    """BASE with a controller's parameters and a scenario variation."""
     sections = {node: dict(values) for node, values in variation.items()}
     sections.setdefault('tsm_controller', {}).update(controller)
-    f = work / f'p{len(list(work.iterdir()))}.yaml'
-    f.write_text(yaml.safe_dump({n: {'ros__parameters': v} for n, v in sections.items()}))
-    return load(BASE, overrides=f)
+    return load(BASE, values=sections)
 
 
 MAX_CLIPPED = 0.01     # tuning: a gain set that clips more than 1 % of its commands is refused
@@ -76,7 +74,7 @@ def _cost(r: TrialResult) -> float:
     return r.mse_encoder
 
 
-def tune(kind: str, start: dict[str, float], work: Path, duration: float,
+def tune(kind: str, start: dict[str, float], duration: float,
          max_trials: int = 300) -> tuple[dict[str, float], int]:
     """Coordinate search in log space on the nominal scenario's encoder MSE (:func:`_cost`).
 
@@ -88,8 +86,7 @@ def tune(kind: str, start: dict[str, float], work: Path, duration: float,
     gains, factor, trials = dict(start), 4.0, 0
 
     def evaluate(candidates: list[dict[str, float]]) -> list[float]:
-        scen = [_scenario(work, {'kind': kind, **{f'{kind}.{k}': v for k, v in g.items()}}, {}, duration)
-                for g in candidates]
+        scen = [_scenario({'kind': kind, **{f'{kind}.{k}': v for k, v in g.items()}}, {}) for g in candidates]
         return [_cost(r) for r in simulate_batch(scen, duration=duration)]
 
     best = evaluate([gains])[0]
@@ -108,33 +105,29 @@ def tune(kind: str, start: dict[str, float], work: Path, duration: float,
     return gains, trials
 
 
-def controllers(work: Path, duration: float) -> tuple[dict[str, dict], dict[str, int]]:
+def controllers(duration: float) -> tuple[dict[str, dict], dict[str, int]]:
     out = dict(FIXED)
     spent = {}
     for label, (kind, start) in TUNED.items():
-        gains, spent[label] = tune(kind, start, work, duration)
+        gains, spent[label] = tune(kind, start, duration)
         out[label] = {'kind': kind, **{f'{kind}.{k}': float(f'{v:.4g}') for k, v in gains.items()}}
     return out, spent
 
 
 def compare(duration: float = 20.0) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        work = Path(tmp)
-        ctl, spent = controllers(work, duration)
-        pairs = [(c, s) for c in ctl for s in SCENARIOS]
-        results = simulate_batch([_scenario(work, ctl[c], SCENARIOS[s], duration) for c, s in pairs],
-                                 duration=duration)
-        laws = (ADAPTIVE, RIGID_BOUNDS)
-        adaptive = simulate_batch([_scenario(work, ctl[a], SCENARIOS[s], duration) for a in laws for s in SCENARIOS],
-                                  duration=duration, series=True)
-        params = [_scenario(work, ctl[a], {}, duration).controller.adaptive_backstepping for a in laws]
+    ctl, spent = controllers(duration)
+    pairs = [(c, s) for c in ctl for s in SCENARIOS]
+    # With their series: the adaptive laws' estimates are read from them.
+    results = simulate_batch([_scenario(ctl[c], SCENARIOS[s]) for c, s in pairs],
+                             duration=duration, series=True)
     table = {c: {} for c in ctl}
+    bounds = {a: {} for a in (ADAPTIVE, RIGID_BOUNDS)}
+    limits = {a: _scenario(ctl[a], {}).controller.adaptive_backstepping for a in bounds}
     for (c, s), r in zip(pairs, results):
         table[c][s] = {'mse_encoder': r.mse_encoder, 'max_abs_error': r.max_abs_error_encoder,
                        'rms_torque': r.rms_torque, 'clipped': r.saturated_controller, 'status': r.status}
-    n = len(SCENARIOS)
-    bounds = {a: {s: at_bounds(r, params[i]) for s, r in zip(SCENARIOS, adaptive[i * n:(i + 1) * n])}
-              for i, a in enumerate(laws)}
+        if c in bounds:
+            bounds[c][s] = at_bounds(r, limits[c])
     return {'controllers': ctl, 'tuning_trials': spent, 'results': table, 'adaptive_at_bounds': bounds}
 
 

@@ -119,8 +119,10 @@ def merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any
     return out
 
 
-def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
-    """Load a scenario by name (``experiment``) or by file path, with an optional override file."""
+def load(name_or_path: str, *, overrides: Path | None = None,
+         values: Mapping[str, Mapping[str, Any]] | None = None) -> Scenario:
+    """Load a scenario by name (``experiment``) or by file path, with an optional override
+    file and then optional override ``values`` ({node: {parameter: value}}, checked alike)."""
     path = Path(name_or_path)
     if not path.suffix:
         path = scenario_dir() / f'{name_or_path}.yaml'
@@ -134,6 +136,8 @@ def load(name_or_path: str, *, overrides: Path | None = None) -> Scenario:
         if not overrides.is_file():
             raise ScenarioError(f'parameter file {overrides} does not exist')
         sections = merge(sections, _read_yaml(overrides))
+    if values:
+        sections = merge(sections, values)
     unknown = sorted(set(sections) - set(NODES) - {'tsm_sim'})
     if unknown:
         raise ScenarioError(f'{path}: unknown node section {unknown[0]!r}')
