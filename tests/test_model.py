@@ -14,7 +14,7 @@ import yaml
 
 from tsm_model import loop
 from tsm_model.engine import kernel, python, select
-from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
+from tsm_plant.plant import PlantFault, TsmPlant
 from tsm_tools.scenarios import available, load
 from tsm_tools.simulator import run_trial, simulate, simulate_batch
 

@@ -1,4 +1,3 @@
-import dataclasses
 import math
 
 import numpy as np
@@ -203,13 +202,11 @@ def test_the_actuator_leads_the_joint_by_the_tendon_stretch():
 
 
 def test_the_dead_band_grows_with_the_bend_angle_as_the_capstan_law_says():
-    from tsm_tools.characterize import hysteresis_loop, with_bend
+    from tsm_tools.characterize import hysteresis_loop, rigid, with_bend
     from tsm_tools.scenarios import load
     params = load('rig-experiment').plant
     widths = [hysteresis_loop(with_bend(params, theta))['dead_band'] for theta in (math.pi / 2, math.pi, 2 * math.pi)]
     assert widths[0] < widths[1] < widths[2]
     estimate = 2 * 10.0 * (1 - math.exp(-0.1 * math.pi)) / (2 * 2800.0 * 0.025)   # docs/design.md §7
     assert widths[1] == pytest.approx(estimate, rel=0.15)
-    rigid = dataclasses.replace(params, tendon=dataclasses.replace(params.tendon, compliant=False, sheath_friction=False),
-                                motor=dataclasses.replace(params.motor, friction=False, current_loop=False))
-    assert hysteresis_loop(rigid)['dead_band'] < 0.1 * widths[0]
+    assert hysteresis_loop(rigid(params))['dead_band'] < 0.1 * widths[0]

@@ -19,10 +19,9 @@ configuration:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from tsm_controller.base import Feedback
+from tsm_controller.base import Feedback, KernelLaw
 from tsm_controller.reference import ReferenceSample
 from tsm_model import controllers as model
 from tsm_model.controllers import AdaptiveCoeffs
@@ -71,23 +70,19 @@ class AdaptiveBacksteppingParams(ParamGroup):
                 f'parameter m_min = {self.m_min!r} is invalid: must be <= m_max ({self.m_max!r})')
 
 
-class AdaptiveBackstepping:
+class AdaptiveBackstepping(KernelLaw):
     """The paper's adaptive backstepping controller, eq. (10)–(14) (tsm_model.controllers)."""
 
-    def __init__(self, params: AdaptiveBacksteppingParams | None = None) -> None:
-        self.params = params or AdaptiveBacksteppingParams()
-        self.coeffs = self.params.coeffs()
-        self.reset()
+    Params, DIAGNOSTICS = AdaptiveBacksteppingParams, model.AB_DIAGNOSTICS
 
     def reconfigure(self, params: AdaptiveBacksteppingParams) -> None:
-        self.params, self.coeffs = params, params.coeffs()
+        super().reconfigure(params)
         # New bounds hold at once: the estimates are projected onto them.
         self.m_hat, self.D_hat = self.m_hat, self.D_hat
 
     def reset(self) -> None:
-        self._s = [0.0] * model.N_STATE
+        super().reset()
         _reset(self.coeffs, self._s, self.params.m_hat_0, self.params.D_hat_0)
-        self.saturated = False
 
     @property
     def theta_hat(self) -> list[float]:
@@ -119,6 +114,3 @@ class AdaptiveBackstepping:
                                  reference.acceleration, a.position, a.velocity, a.acceleration,
                                  j.position, j.velocity)
         return u
-
-    def diagnostics(self) -> dict[str, float]:
-        return dict(zip(model.AB_DIAGNOSTICS, self._s))

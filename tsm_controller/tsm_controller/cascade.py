@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tsm_controller.base import Feedback
+from tsm_controller.base import Feedback, KernelLaw
 from tsm_controller.reference import ReferenceSample
 from tsm_model import controllers as model
 from tsm_model.controllers import CascadeCoeffs
@@ -37,24 +37,11 @@ class CascadeParams(ParamGroup):
                              self.r_o / self.r_i, self.x_int_max, self.u_max)
 
 
-class Cascade:
-    def __init__(self, params: CascadeParams | None = None) -> None:
-        self.params = params or CascadeParams()
-        self.coeffs = self.params.coeffs()
-        self.reset()
-
-    def reconfigure(self, params: CascadeParams) -> None:
-        self.params, self.coeffs = params, params.coeffs()
-
-    def reset(self) -> None:
-        self._s = [0.0] * model.N_STATE
-        self.saturated = False
+class Cascade(KernelLaw):
+    Params, DIAGNOSTICS = CascadeParams, model.CASCADE_DIAGNOSTICS
 
     def update(self, reference: ReferenceSample, feedback: Feedback) -> float:
         a, j = feedback.actuator, feedback.joint
         u, self.saturated = _law(self.coeffs, self._s, reference.position, reference.velocity,
                                  a.position, a.velocity, j.position)
         return u
-
-    def diagnostics(self) -> dict[str, float]:
-        return dict(zip(model.CASCADE_DIAGNOSTICS, self._s))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tsm_controller.base import Feedback
+from tsm_controller.base import Feedback, KernelLaw
 from tsm_controller.reference import ReferenceSample
 from tsm_model import controllers as model
 from tsm_model.controllers import PidCoeffs
@@ -32,20 +32,10 @@ class PidParams(ParamGroup):
         return PidCoeffs(self.period, self.kp, self.ki, self.kd, self.u_max)
 
 
-class Pid:
+class Pid(KernelLaw):
     """The PID law of tsm_model.controllers.pid."""
 
-    def __init__(self, params: PidParams | None = None) -> None:
-        self.params = params or PidParams()
-        self.coeffs = self.params.coeffs()
-        self.reset()
-
-    def reconfigure(self, params: PidParams) -> None:
-        self.params, self.coeffs = params, params.coeffs()
-
-    def reset(self) -> None:
-        self._s = [0.0] * model.N_STATE
-        self.saturated = False
+    Params, DIAGNOSTICS = PidParams, model.PID_DIAGNOSTICS
 
     @property
     def integral(self) -> float:
@@ -55,6 +45,3 @@ class Pid:
         u, self.saturated = _law(self.coeffs, self._s, reference.position, reference.velocity,
                                  feedback.joint.position, feedback.joint.velocity)
         return u
-
-    def diagnostics(self) -> dict[str, float]:
-        return dict(zip(model.PID_DIAGNOSTICS, self._s))

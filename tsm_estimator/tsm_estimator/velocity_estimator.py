@@ -10,7 +10,6 @@ reading at t_k and returns the :class:`Estimate` at t_k. Available:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -19,7 +18,7 @@ from tsm_model.engine import python
 from tsm_model.estimators import Estimate, EstimatorCoeffs, dead_zone  # noqa: F401  (re-exported)
 from tsm_msgs_py.params import ParamGroup, spec
 
-_reset, _tilli, _euler, _lowpass = (python(f) for f in (model.reset, model.tilli, model.euler, model.lowpass))
+_reset, _update = python(model.reset), python(model.update)
 
 
 class VelocityEstimator(Protocol):
@@ -30,6 +29,27 @@ class VelocityEstimator(Protocol):
         ...
 
     def update(self, position: float) -> Estimate: ...
+
+
+class _KernelEstimator:
+    """An estimator whose update is a model kernel (tsm_model.estimators) on a state vector."""
+
+    Params: type
+    KIND: int
+
+    def __init__(self, params=None) -> None:
+        self.reconfigure(params or self.Params())
+        self.reset()
+
+    def reconfigure(self, params) -> None:
+        self.params, self.coeffs = params, params.coeffs()
+
+    def reset(self, position: float = 0.0) -> None:
+        self._s = [0.0] * model.N_STATE
+        _reset(self.KIND, self._s, position)
+
+    def update(self, position: float) -> Estimate:
+        return Estimate(*_update(self.KIND, self.coeffs, self._s, position))
 
 
 @dataclass(frozen=True)
@@ -45,7 +65,7 @@ class TilliParams(ParamGroup):
         return model.tilli_coeffs(self.period, self.tau, self.K, self.cpr)
 
 
-class TilliMontanariEstimator:
+class TilliMontanariEstimator(_KernelEstimator):
     """Low-noise estimator (Tilli & Montanari), wiring of docs/design.md §2; the update is
     tsm_model.estimators.tilli:
 
@@ -57,26 +77,16 @@ class TilliMontanariEstimator:
     feedback, as in the paper); the filtered position x̂ is :attr:`position_estimate`.
     """
 
-    def __init__(self, params: TilliParams | None = None) -> None:
-        self.reconfigure(params or TilliParams())
-        self.reset()
+    Params, KIND = TilliParams, model.TILLI
 
     def reconfigure(self, params: TilliParams) -> None:
-        self.params = params
-        self.coeffs = params.coeffs()
+        super().reconfigure(params)
         self.dead_band = self.coeffs.dead_band
 
     @property
     def position_estimate(self) -> float:
         """The filtered position x̂ [rad]."""
         return self._s[model.X_HAT]
-
-    def reset(self, position: float = 0.0) -> None:
-        self._s = [0.0] * model.N_STATE
-        _reset(model.TILLI, self._s, position)
-
-    def update(self, position: float) -> Estimate:
-        return Estimate(*_tilli(self.coeffs, self._s, position))
 
 
 @dataclass(frozen=True)
@@ -87,22 +97,10 @@ class EulerParams(ParamGroup):
         return model.euler_coeffs(self.period)
 
 
-class EulerDifferentiator:
+class EulerDifferentiator(_KernelEstimator):
     """v_k = (x_k − x_{k−1})/T, a_k = (v_k − v_{k−1})/T (tsm_model.estimators.euler)."""
 
-    def __init__(self, params: EulerParams | None = None) -> None:
-        self.reconfigure(params or EulerParams())
-        self.reset()
-
-    def reconfigure(self, params: EulerParams) -> None:
-        self.params, self.coeffs = params, params.coeffs()
-
-    def reset(self, position: float = 0.0) -> None:
-        self._s = [0.0] * model.N_STATE
-        _reset(model.EULER, self._s, position)
-
-    def update(self, position: float) -> Estimate:
-        return Estimate(*_euler(self.coeffs, self._s, position))
+    Params, KIND = EulerParams, model.EULER
 
 
 @dataclass(frozen=True)
@@ -114,22 +112,10 @@ class LowPassParams(ParamGroup):
         return model.lowpass_coeffs(self.period, self.cutoff)
 
 
-class LowPassDifferentiator:
+class LowPassDifferentiator(_KernelEstimator):
     """Backward difference through a first-order low-pass (tsm_model.estimators.lowpass)."""
 
-    def __init__(self, params: LowPassParams | None = None) -> None:
-        self.reconfigure(params or LowPassParams())
-        self.reset()
-
-    def reconfigure(self, params: LowPassParams) -> None:
-        self.params, self.coeffs = params, params.coeffs()
-
-    def reset(self, position: float = 0.0) -> None:
-        self._s = [0.0] * model.N_STATE
-        _reset(model.LOWPASS, self._s, position)
-
-    def update(self, position: float) -> Estimate:
-        return Estimate(*_lowpass(self.coeffs, self._s, position))
+    Params, KIND = LowPassParams, model.LOWPASS
 
 
 ESTIMATORS = {
