@@ -22,9 +22,17 @@ _TWINS: dict[str, Callable] = {}
 _GLOBALS: dict[int, dict] = {}      # id(module globals) -> the interpreted twins' globals
 
 
-def kernel(fn: Callable) -> Callable:
-    """Register ``fn`` as a model function; returns its compiled form (lazy, cached)."""
-    dispatcher = numba.njit(cache=True, fastmath=False, error_model='python')(fn)
+def kernel(fn: Callable | None = None, *, inline: bool = False) -> Callable:
+    """Register ``fn`` as a model function; returns its compiled form (lazy, cached).
+
+    ``inline``: a small function called from the integrator's inner loop, inlined into its
+    compiled callers (a call between compiled functions is not inlined otherwise; inlining
+    every kernel costs minutes of compile time, these few cost little).
+    """
+    if fn is None:
+        return lambda f: kernel(f, inline=inline)
+    dispatcher = numba.njit(cache=True, fastmath=False, error_model='python',
+                            inline='always' if inline else 'never')(fn)
     _KERNELS[f'{fn.__module__}.{fn.__qualname__}'] = dispatcher
     return dispatcher
 

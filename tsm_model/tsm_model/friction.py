@@ -27,14 +27,14 @@ class FrictionCoeffs(NamedTuple):
     F_0: float
 
 
-@kernel
+@kernel(inline=True)
 def shape_factor(x: float, xd: float, xdd: float) -> float:
     """φ of eq. (1), overflow-safe: φ = s + tanh(x)·tanh(ẍ)·(1 − s), s = (1 + tanh ẋ)/2."""
     s = 0.5 * (1.0 + math.tanh(xd))
     return s + math.tanh(x) * math.tanh(xdd) * (1.0 - s)
 
 
-@kernel
+@kernel(inline=True)
 def zeta_rate(p: FrictionCoeffs, zeta: float, xd: float) -> float:
     """ζ̇ of eq. (1)."""
     az = abs(zeta)
@@ -42,7 +42,7 @@ def zeta_rate(p: FrictionCoeffs, zeta: float, xd: float) -> float:
     return p.rho * (xd - p.sigma * abs(xd) * azn1 * zeta + (p.sigma - 1.0) * xd * azn1 * az)
 
 
-@kernel
+@kernel(inline=True)
 def friction_force(p: FrictionCoeffs, x: float, xd: float, xdd: float, zeta: float,
                    scale: float) -> float:
     """F of eq. (1), its coefficients scaled by the sheath-configuration factor s_c."""

@@ -63,13 +63,13 @@ class RigCoeffs(NamedTuple):
     tau_c: float          # current-loop time constant 1/(2π·f_c) [s]
 
 
-@kernel
+@kernel(inline=True)
 def disturbance(p: JointCoeffs, t: float) -> float:
     """T_d = A_d·sin(2π·f_d·t)."""
     return p.A_d * math.sin(p.w_d * t) if p.A_d != 0.0 else 0.0
 
 
-@kernel
+@kernel(inline=True)
 def dahl(z: float, travel: float, width: float) -> float:
     """A Dahl friction state z ∈ [−1, 1] after moving by ``travel``: dz/ds = (1 − sgn(ds)·z)/width
     solved exactly for a travel in one direction. The force is F_max·z: it reverses over a
@@ -80,7 +80,7 @@ def dahl(z: float, travel: float, width: float) -> float:
     return sgn + (z - sgn) * math.exp(-abs(travel) / width)
 
 
-@kernel
+@kernel(inline=True)
 def terms(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: float, s,
           held: float, u: float, scale: float):
     """The right-hand side's terms at one point, named in TERMS.
@@ -118,7 +118,7 @@ def terms(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: fl
     return ydd, zd, f, t_o, xdd, t_sheath, t_motor, tau, t_1, t_2
 
 
-@kernel
+@kernel(inline=True)
 def actuator(p: JointCoeffs, rc: RigCoeffs, s, held: float) -> tuple[float, float, float]:
     """(x_i, ẋ_i, ẍ_i): a state of its own when compliant, (r_o/r_i)·y otherwise; ``held``
     is the held acceleration (the actuator's, or the joint's)."""
@@ -127,7 +127,7 @@ def actuator(p: JointCoeffs, rc: RigCoeffs, s, held: float) -> tuple[float, floa
     return p.ratio * s[Y], p.ratio * s[YD], p.ratio * held
 
 
-@kernel
+@kernel(inline=True)
 def rhs(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, t: float, t_sub: float, s,
         held: float, u: float, scale: float, out) -> None:
     """ṡ into ``out``."""
@@ -188,7 +188,7 @@ def step(fr: FrictionCoeffs, p: JointCoeffs, rc: RigCoeffs, cfg: ConfigurationCo
     return held
 
 
-@kernel
+@kernel(inline=True)
 def saturate(u: float, u_max: float) -> float:
     """The actuator's torque limit |u| <= u_max."""
     return max(-u_max, min(u_max, u))

@@ -26,7 +26,7 @@ class ConfigurationCoeffs(NamedTuple):
     half: float       # (Θ_max − Θ_min)/2
 
 
-@kernel
+@kernel(inline=True)
 def bend_angle(c: ConfigurationCoeffs, tones, t: float) -> float:
     """Θ(t) [rad]; ``tones`` rows are (ω_k, φ_k, a_k)."""
     if not c.varied:
@@ -37,7 +37,7 @@ def bend_angle(c: ConfigurationCoeffs, tones, t: float) -> float:
     return c.mid + c.half * w
 
 
-@kernel
+@kernel(inline=True)
 def configuration_scale(c: ConfigurationCoeffs, tones, t: float) -> float:
     """s_c(t)."""
     if not c.varied:
@@ -45,7 +45,7 @@ def configuration_scale(c: ConfigurationCoeffs, tones, t: float) -> float:
     return (1.0 - math.exp(-c.mu * bend_angle(c, tones, t))) / c.norm
 
 
-@kernel
+@kernel(inline=True)
 def encoder_count(angle: float, phase: float, resolution: float, zero: int) -> int:
     """Counts since power-up of an incremental encoder at ``angle``."""
     return math.floor((angle + phase) / resolution) - zero
