@@ -31,17 +31,19 @@ def section(title: str) -> str:
 
 
 def test_results_next_to_the_paper():
-    rows = re.findall(r'^\| (sim-\d|experiment|experiment-varied|no-compensation) \|[^|]+\| (\S+) \| (\S+) \|',
+    rows = re.findall(r'^\| (sim-\d|experiment|experiment-varied|no-compensation'
+                      r'|no-compensation-same-trajectory) \|[^|]+\| (\S+) \| (\S+) \|',
                       section('### Results next to the paper\'s'), re.M)
-    assert len(rows) == 6
+    assert len(rows) == 7
     for name, truth, encoder in rows:
         r = simulate(load(name))
         assert (short(r.mse_truth), short(r.mse_encoder)) == (truth, encoder), name
 
 
 def test_no_compensation_ratio():
-    ratio = float(re.search(r'`no-compensation` is ([\d.]+)× worse than `experiment`', README).group(1))
-    pid, adaptive = simulate(load('no-compensation')).mse_encoder, simulate(load('experiment')).mse_encoder
+    ratio = float(re.search(r'`no-compensation-same-trajectory`[^.]*: it is ([\d.]+)× worse than `experiment`',
+                            README).group(1))
+    pid, adaptive = simulate(load('no-compensation-same-trajectory')).mse_encoder, simulate(load('experiment')).mse_encoder
     assert f'{pid / adaptive:.1f}' == f'{ratio:.1f}'
 
 
@@ -71,7 +73,7 @@ def test_the_settling_and_high_gain_pid_figures(tmp_path):
     gains = re.search(r'\(kp=10, ki=10, kd=0.2 gives (\S+)\)', text).group(1)
     f = tmp_path / 'pid.yaml'
     f.write_text('tsm_controller:\n  ros__parameters:\n    pid.kp: 10.0\n    pid.ki: 10.0\n    pid.kd: 0.2\n')
-    r = simulate(load('no-compensation', overrides=f))
+    r = simulate(load('no-compensation-same-trajectory', overrides=f))
     assert f'{r.mse_encoder:.1e}'.replace('e-0', 'e-') == gains
 
 
@@ -103,3 +105,22 @@ def test_the_controller_comparison():
     expected = [line[4:] if line.startswith('    ') else line for line in block.splitlines()]
     expected[0] = block.splitlines()[0]
     assert [line.rstrip() for line in lines(compare())] == [line.rstrip() for line in expected]
+
+
+
+def test_the_friction_and_load_figures_of_the_reference_bag():
+    from tsm_msgs_py import contract
+    from tsm_tools.bag import read_series
+    text = section('### The paper\'s experiment table from bags')
+    rms, peak, load_max = re.search(r'`r_o·F`, is (\S+) N·m RMS \(max (\S+)\) against an elastic load of up '
+                                    r'to\s+(\S+) N·m', text).groups()
+    bag = Path(__file__).resolve().parents[1] / 'bags' / 'reference' / 'experiment-s1'
+    s = read_series(bag, [contract.PLANT_STATE])[contract.PLANT_STATE]
+    torque = s.column('position', 'friction') * load('experiment').plant.joint.r_o
+    env = s.column('position', 'environment_torque')
+    got = (f'{np.sqrt(np.mean(torque ** 2)):.1e}'.replace('e-0', 'e-'),
+           f'{np.max(np.abs(torque)):.1e}'.replace('e-0', 'e-'), f'{np.max(np.abs(env)):.2f}')
+    assert got == (rms, peak, load_max)
+    later = re.search(r'the friction torque \((\S+) N·m RMS, above\) is small next\s+to the elastic load '
+                      r'\(up to (\S+) N·m\)', README).groups()
+    assert later == (rms, load_max)

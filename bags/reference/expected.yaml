@@ -17,5 +17,5 @@ no-compensation-s1:
   scenario: no-compensation
   seed: 1
   samples: 500
-  mse_encoder: 0.0013060904925981292
-  mse_truth: 0.0013088415950434648
+  mse_encoder: 0.000739004901654674
+  mse_truth: 0.0007414898912379537

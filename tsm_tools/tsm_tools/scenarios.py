@@ -124,7 +124,7 @@ def load(name_or_path: str, *, overrides: Path | None = None,
     """Load a scenario by name (``experiment``) or by file path, with an optional override
     file and then optional override ``values`` ({node: {parameter: value}}, checked alike)."""
     path = Path(name_or_path)
-    if not path.suffix:
+    if not path.suffix or name_or_path in available():
         path = scenario_dir() / f'{name_or_path}.yaml'
         if not path.is_file():
             raise ScenarioError(

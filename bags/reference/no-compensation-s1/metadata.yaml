@@ -6,10 +6,10 @@ rosbag2_bagfile_information:
     duration_s: '5.0'
     estimator: tilli
     mode: lockstep
-    parameter_digest: 8ab90bba52b5f45c
+    parameter_digest: 461eb670f3fc69f1
     parameters: '{"tsm_controller": {"kind": "pid", "pid": {"kd": 0.05, "ki": 2.0,
-      "kp": 2.0}}, "tsm_estimator": {"kind": "tilli"}, "tsm_plant": {"environment":
-      {"A_d": 0.0}, "seed": 1}}'
+      "kp": 2.0}, "reference": {"amplitude": 0.3}}, "tsm_estimator": {"kind": "tilli"},
+      "tsm_plant": {"environment": {"A_d": 0.0}, "seed": 1}}'
     scenario: no-compensation
     seed: '1'
   duration:
@@ -101,4 +101,12 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  - message_count: 0
+    topic_metadata:
+      name: /diagnostics
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: diagnostic_msgs/msg/DiagnosticArray
+      type_description_hash: 
+        RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
   version: 9

@@ -9,3 +9,7 @@ no-compensation:
   worse_than:
     scenario: experiment
     factor: 5.0
+no-compensation-same-trajectory:
+  worse_than:
+    scenario: experiment
+    factor: 5.0
