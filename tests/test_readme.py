@@ -98,13 +98,36 @@ def test_the_rig_scenarios_table():
         assert (short(r.mse_encoder), str(r.saturated_controller)) == (mse_enc, clipped), name
 
 
-def test_the_controller_comparison():
-    from tsm_tools.compare import compare, lines
+@pytest.fixture(scope='module')
+def comparison() -> dict:
+    from tsm_tools.compare import compare
+    return compare()
+
+
+def test_the_controller_comparison(comparison):
+    from tsm_tools.compare import lines
     text = section('### Controllers compared on the rig plant')
     block = re.search(r'\n    (MSE encoder \[rad²\].*?)\n\n', text, re.S).group(1)
     expected = [line[4:] if line.startswith('    ') else line for line in block.splitlines()]
     expected[0] = block.splitlines()[0]
-    assert [line.rstrip() for line in lines(compare())] == [line.rstrip() for line in expected]
+    assert [line.rstrip() for line in lines(comparison)] == [line.rstrip() for line in expected]
+
+
+def test_the_comparison_prose_quotes_the_comparison(comparison):
+    from tsm_tools.compare import ADAPTIVE, LEAKAGE, PAPER
+    text = section('### Controllers compared on the rig plant')
+    prose = text[text.index('Against the goals'):]
+    mse = [r['mse_encoder'] for row in comparison['results'].values() for r in row.values()]
+    for figure in re.findall(r'\b(\d\.\d+e-\d)\b', prose):
+        digits = len(figure.split('e')[0]) - 2
+        known = {f'{x:.{digits}e}'.replace('e-0', 'e-') for x in mse + list(PAPER.values())}
+        assert figure in known, figure
+    res = comparison['results']
+    ratio = re.search(r'the adaptive law with physics bounds is (\d+)× worse', prose).group(1)
+    assert ratio == f"{res[ADAPTIVE]['nominal']['mse_encoder'] / res['PID, tuned']['nominal']['mse_encoder']:.0f}"
+    m, d = re.search(r'nominal: m̂ (\d+) %, D̂\* (\d+) % of the samples', prose).groups()
+    share = comparison['adaptive_at_bounds'][LEAKAGE]['nominal']
+    assert (m, d) == (f"{share['m_hat']:.0%}"[:-1], f"{share['D_hat']:.0%}"[:-1])
 
 
 

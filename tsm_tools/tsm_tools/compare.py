@@ -3,8 +3,8 @@
     tsm-compare [--duration S] [--json] [--plot DIR] [--write-params DIR]
 
 Controllers: the paper's adaptive law with the `rig-experiment` settings (bounds from the
-rig's physics) and with the bounds of the `experiment` scenario (chosen on the rigid
-model); the paper-style PID baseline (the `no-compensation` gains); a PID and the cascade controller, each tuned
+rig's physics), with those and leakage (σ-modification) that keeps its estimates inside
+the bounds, and with the bounds of the `experiment` scenario (chosen on the rigid model); the paper-style PID baseline (the `no-compensation` gains); a PID and the cascade controller, each tuned
 on the nominal scenario by :func:`tune` (a documented, deterministic search, not by hand).
 Scenarios: `rig-experiment` and five variations of it. Prints the MSE of every pair and
 the nominal case's MSE, max |e|, RMS torque and clipped commands, the paper's figures
@@ -42,8 +42,13 @@ PAPER = {'nominal': 2.1977e-4, 'varied sheath': 2.7876e-4}
 PAPER_BASELINE = 2.2e-3
 ADAPTIVE = 'adaptive, physics bounds'
 RIGID_BOUNDS = 'adaptive, rigid-model bounds'
+LEAKAGE = 'adaptive, leakage'
 FIXED = {
     ADAPTIVE: {},      # the rig-experiment settings
+    # The rig-experiment settings with m̂ adapting 10x slower and both estimates forgetting
+    # over 1/σ ≈ 3 s (docs/design.md §8): chosen so that they move inside their bounds.
+    LEAKAGE: {'adaptive_backstepping.k_m': 0.05, 'adaptive_backstepping.sigma_2': 0.3,
+              'adaptive_backstepping.sigma_3': 0.3},
     RIGID_BOUNDS: {'adaptive_backstepping.m_min': 0.01, 'adaptive_backstepping.m_max': 0.08,
                    'adaptive_backstepping.m_hat_0': 0.0, 'adaptive_backstepping.D_max': 0.3},
     'PID, paper-style baseline': {'kind': 'pid', 'pid.kp': 2.0, 'pid.ki': 2.0, 'pid.kd': 0.05},
@@ -121,7 +126,7 @@ def compare(duration: float = 20.0) -> dict:
     results = simulate_batch([_scenario(ctl[c], SCENARIOS[s]) for c, s in pairs],
                              duration=duration, series=True)
     table = {c: {} for c in ctl}
-    bounds = {a: {} for a in (ADAPTIVE, RIGID_BOUNDS)}
+    bounds = {a: {} for a in (ADAPTIVE, LEAKAGE, RIGID_BOUNDS)}
     limits = {a: _scenario(ctl[a], {}).controller.adaptive_backstepping for a in bounds}
     for (c, s), r in zip(pairs, results):
         table[c][s] = {'mse_encoder': r.mse_encoder, 'max_abs_error': r.max_abs_error_encoder,
