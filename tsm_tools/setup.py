@@ -28,6 +28,8 @@ setup(
             'tsm-bag-recover = tsm_tools.recover_cli:main',
             'tsm-characterize = tsm_tools.characterize:main',
             'tsm-compare = tsm_tools.compare:main',
+            'tsm-sweep = tsm_tools.sweep:main',
+            'tsm-tune = tsm_tools.tune:main',
             'recorder_node = tsm_tools.recorder_node:main',
         ],
     },

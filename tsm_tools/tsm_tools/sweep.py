@@ -1,0 +1,264 @@
+"""tsm-sweep: controllers × parameter axes × seeds on a Dask cluster, results in Parquet.
+
+    tsm-sweep SPEC.yaml --out RESULTS [--scheduler ADDRESS] [--workers N] [--resume] [--no-progress]
+    tsm-sweep report RESULTS [--x AXIS --y AXIS] [--metric M] [--plot DIR] [--json]
+
+Trials go out in batches (the spec's ``batch``), each run on the compiled batch path
+(:func:`tsm_tools.simulator.simulate_batch`) inside one Dask task. Every finished batch
+is written at once as ``RESULTS/part-<batch>.parquet`` (written to a temporary name,
+then renamed), so an interrupted sweep keeps what it finished and ``--resume`` runs only
+the batches that have no file. A trial whose plant diverges or faults is a row with its
+status and reason, never a crashed sweep. Without ``--scheduler`` a local cluster is
+started on 127.0.0.1, one single-threaded worker process per core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from tsm_tools.cli import CliError, run
+from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, Trial, read
+
+PROG = 'tsm-sweep'
+SPEC_FILE = 'sweep.yaml'
+STATUS = ('ok', 'unstable', 'non-finite command', 'fault')
+
+
+def run_batch(job: Job, trials: Sequence[Trial]) -> dict[str, Any]:
+    """Run one batch (in a worker): rows in trial order, and the compute time it took."""
+    from tsm_tools.simulator import simulate_batch
+    t0 = time.perf_counter()
+    spec = job
+    scenarios, rows = [], []
+    for t in trials:
+        row = {'trial': t.trial, 'controller': t.controller, 'seed': t.seed, **dict(t.point)}
+        try:
+            scenarios.append(spec.scenario_for(t))
+            rows.append(row)
+        except Exception as exc:       # a combination the specs refuse: a row, not a crash
+            rows.append({**row, 'status': 'fault', 'reason': str(exc).splitlines()[0]})
+            scenarios.append(None)
+    runnable = [s for s in scenarios if s is not None]
+    results = iter(simulate_batch(runnable, duration=spec.duration) if runnable else [])
+    for row, s in zip(rows, scenarios):
+        if s is None:
+            row.update({m: None for m in spec.metrics})
+            continue
+        r = next(results)
+        row['status'] = r.status
+        row['reason'] = '' if r.status == 'ok' else _reason(r)
+        row.update({m: getattr(r, m) for m in spec.metrics})
+    return {'rows': rows, 'compute_s': time.perf_counter() - t0}
+
+
+def _reason(r) -> str:
+    return {'unstable': f'plant state not finite after {r.samples} samples',
+            'non-finite command': f'non-finite command after {r.samples} samples'}.get(r.status, r.status)
+
+
+# --- results on disk -------------------------------------------------------------------
+
+def part_path(out: Path, index: int) -> Path:
+    return out / f'part-{index:06d}.parquet'
+
+
+def write_part(out: Path, index: int, spec: SweepSpec, rows: list[dict]) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    table = pa.Table.from_pylist(rows, schema=schema(spec, rows))
+    final = part_path(out, index)
+    tmp = final.with_name(f'.{final.name}.tmp')
+    pq.write_table(table, tmp)
+    os.replace(tmp, final)
+    return final
+
+
+def schema(spec: SweepSpec, rows: list[dict]):
+    """One fixed schema for every part (axis columns typed from the spec's values)."""
+    import pyarrow as pa
+    fields = [('trial', pa.int64()), ('controller', pa.string()), ('seed', pa.int64())]
+    for a in spec.axes:
+        sample = a.values[0] if a.values else 0.0
+        fields.append((a.name, pa.string() if isinstance(sample, str) else
+                       pa.bool_() if isinstance(sample, bool) else pa.float64()))
+    fields += [('status', pa.string()), ('reason', pa.string())]
+    for m in spec.metrics:
+        fields.append((m, pa.int64() if m in ('samples', 'saturated_controller', 'saturated_plant') else pa.float64()))
+    return pa.schema(fields)
+
+
+def done_batches(out: Path) -> set[int]:
+    return {int(p.stem.split('-')[1]) for p in out.glob('part-*.parquet')}
+
+
+def read_results(out: Path):
+    """Every finished row of a results directory as one pyarrow Table, sorted by trial."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    parts = sorted(out.glob('part-*.parquet'))
+    if not parts:
+        raise CliError(f'{out}: no results (no part-*.parquet files)')
+    try:
+        table = pa.concat_tables([pq.read_table(p) for p in parts])
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise CliError(f'{out}: unreadable results ({str(exc).splitlines()[0]})') from None
+    return table.sort_by('trial')
+
+
+def prepare(out: Path, spec: SweepSpec, resume: bool) -> set[int]:
+    """Make or reopen RESULTS; the batches already done."""
+    stored = out / SPEC_FILE
+    if resume:
+        if not stored.is_file():
+            raise CliError(f'--resume: {out} holds no sweep ({SPEC_FILE} missing)')
+        if stored.read_text() != spec.text:
+            raise CliError(f'--resume: {out} was made by another spec (its {SPEC_FILE} differs)')
+        return done_batches(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise CliError(f'--out {out} exists and is not empty: use --resume, or another directory')
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        tmp = stored.with_name(f'.{SPEC_FILE}.tmp')
+        tmp.write_text(spec.text)
+        os.replace(tmp, stored)
+    except OSError as exc:
+        raise CliError(f'--out {out}: {exc.strerror or exc}') from None
+    return set()
+
+
+# --- the cluster -----------------------------------------------------------------------
+
+def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
+    """A Dask client: on ``scheduler``, or on a new local cluster (127.0.0.1)."""
+    import logging
+    from distributed import Client, LocalCluster
+    logging.getLogger('distributed').setLevel(logging.ERROR)
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout=timeout), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise CliError(f'--scheduler {scheduler}: cannot reach it ({str(exc).splitlines()[0]})') from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1',
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True) -> dict[str, float]:
+    """Run every batch without a file; write each as it finishes. Returns timings."""
+    from distributed import as_completed
+    batches = spec.batches()
+    done = done_batches(out)
+    todo = [(i, b) for i, b in enumerate(batches) if i not in done]
+    total = len(spec)
+    finished = sum(len(batches[i]) for i in done if i < len(batches))
+    bar = _bar(total, finished, progress)
+    t0, compute = time.perf_counter(), 0.0
+    job = spec.job()
+    futures = {client.submit(run_batch, job, b, key=f'tsm-sweep-{spec.digest}-{i}', pure=False): i
+               for i, b in todo}
+    try:
+        for fut in as_completed(futures):
+            i = futures[fut]
+            result = fut.result()
+            write_part(out, i, spec, result['rows'])
+            compute += result['compute_s']
+            bar.update(len(result['rows']))
+    finally:
+        bar.close()
+        for fut in futures:
+            fut.cancel()
+    return {'wall_s': time.perf_counter() - t0, 'compute_s': compute, 'batches': len(todo)}
+
+
+def _bar(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+    return tqdm(total=total, initial=initial, unit='trial', disable=not enabled, dynamic_ncols=True,
+                file=sys.stderr, desc=PROG)
+
+
+def sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None, workers: int | None = None,
+          resume: bool = False, progress: bool = False) -> dict[str, float]:
+    """Run a sweep end to end (the API behind the command)."""
+    prepare(out, spec, resume)
+    client, cluster = connect(scheduler, workers)
+    try:
+        return execute(spec, out, client, progress=progress)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def serial(spec: SweepSpec) -> list[dict]:
+    """Every row of the sweep in this process, in trial order (the reference for tests)."""
+    rows = []
+    for b in spec.batches():
+        rows += run_batch(spec.job(), b)['rows']
+    return rows
+
+
+# --- command line ----------------------------------------------------------------------
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f'{v} must be >= 1')
+    return v
+
+
+def _run(args: argparse.Namespace) -> int:
+    spec = read(Path(args.spec))
+    out = Path(args.out)
+    done = prepare(out, spec, args.resume)
+    n_batches = len(spec.batches())
+    print(f'{PROG}: {len(spec)} trials ({len(spec.controllers)} controllers x {len(spec.points)} points x '
+          f'{len(spec.seeds)} seeds) in {n_batches} batches -> {out}'
+          + (f'; {len(done)} batches already done' if done else ''), file=sys.stderr)
+    client, cluster = connect(args.scheduler, args.workers)
+    try:
+        timing = execute(spec, out, client, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        left = n_batches - len(done_batches(out))
+        raise CliError(f'interrupted: {left} of {n_batches} batches not done; '
+                       f'finished ones are in {out}, rerun with --resume') from None
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    table = read_results(out)
+    counts = {s: 0 for s in STATUS}
+    for s in table.column('status').to_pylist():
+        counts[s] = counts.get(s, 0) + 1
+    print(f'{PROG}: {table.num_rows} rows in {out} (' + ', '.join(f'{k} {v}' for k, v in counts.items() if v)
+          + f'); {timing["wall_s"]:.1f} s', file=sys.stderr)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ['report']:
+        from tsm_tools.sweep_report import main as report_main
+        return report_main(argv[1:])
+    p = argparse.ArgumentParser(prog=PROG, description='Sweep controllers over parameter axes on a Dask '
+                                'cluster; `tsm-sweep report RESULTS` for tables and figures.')
+    p.add_argument('spec', help='sweep spec (YAML)')
+    p.add_argument('--out', required=True, help='results directory (a Parquet dataset)')
+    p.add_argument('--scheduler', help='address of a running Dask scheduler (default: a local cluster)')
+    p.add_argument('--workers', type=_positive_int, help='local cluster workers (default: one per core)')
+    p.add_argument('--resume', action='store_true', help='continue an interrupted sweep in --out')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    args = p.parse_args(argv)
+    return run(PROG, lambda: _run(args), SpecError)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""tsm-sweep report: tables and figures from a sweep's results.
+
+    tsm-sweep report RESULTS [--x AXIS] [--y AXIS] [--metric M] [--fail-above V] [--bins N]
+                             [--plot DIR] [--json]
+
+Over the cells of two axes (the first two of the spec by default; values on a grid are
+cells as they are, sampled values are binned, on a log scale where the axis is log) it
+gives, per controller, the worst case and the median of the metric over every other axis
+and seed; a trial *fails* when its status is not ``ok`` or its metric exceeds
+``--fail-above``, and a cell with a failing trial is beyond the stability boundary; and
+which controller has the lowest worst case in each cell.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tsm_tools.cli import CliError, run
+from tsm_tools.sweep_spec import SpecError, read
+
+PROG = 'tsm-sweep report'
+FAIL_ABOVE = 1e-2      # rad²: an RMS error of 0.1 rad, a quarter of the 0.4 rad reference
+
+
+def _cells(values: np.ndarray, grid: tuple, log: bool, bins: int) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Cell index per row, cell labels, cell centres."""
+    if grid:
+        centres = np.array(sorted(set(grid)), dtype=float)
+        return np.searchsorted(centres, values), [f'{v:.4g}' for v in centres], centres
+    lo, hi = float(np.min(values)), float(np.max(values))
+    edges = np.geomspace(lo, hi, bins + 1) if log and lo > 0 else np.linspace(lo, hi, bins + 1)
+    idx = np.clip(np.searchsorted(edges, values, side='right') - 1, 0, bins - 1)
+    centres = np.sqrt(edges[:-1] * edges[1:]) if log and lo > 0 else (edges[:-1] + edges[1:]) / 2
+    return idx, [f'{v:.4g}' for v in centres], centres
+
+
+def report(results: Path, *, x: str | None = None, y: str | None = None, metric: str = 'mse_encoder',
+           fail_above: float = FAIL_ABOVE, bins: int = 8) -> dict:
+    from tsm_tools.sweep import SPEC_FILE, read_results
+    try:
+        spec = read(results / SPEC_FILE)
+    except SpecError as exc:
+        raise CliError(f'{results}: {exc}') from None
+    table = read_results(results)
+    cols = {n: np.asarray(table.column(n).to_pylist(), dtype=object) for n in table.column_names}
+    axes = {a.name: a for a in spec.axes}
+    numeric = [a for a in spec.axes if all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                           for v in (a.values or (0.0,)))]
+    names = [a.name for a in numeric]
+    x = x or (names[0] if names else None)
+    y = y or (names[1] if len(names) > 1 else None)
+    for flag, name in (('--x', x), ('--y', y)):
+        if name is None:
+            raise CliError(f'{flag}: the sweep needs two numeric axes for a map (it has {names})')
+        if name not in axes:
+            raise CliError(f'{flag}: {name!r} is not an axis of the sweep (axes: {", ".join(axes)})')
+    if x == y:
+        raise CliError('--x and --y name the same axis')
+    if metric not in cols:
+        raise CliError(f'--metric: {metric!r} is not in the results ({", ".join(spec.metrics)})')
+    m = np.array([math.nan if v is None else float(v) for v in cols[metric]])
+    failed = (cols['status'] != 'ok') | ~np.isfinite(m) | (m > fail_above)
+    xi, xl, xc = _cells(cols[x].astype(float), axes[x].values, axes[x].log, bins)
+    yi, yl, yc = _cells(cols[y].astype(float), axes[y].values, axes[y].log, bins)
+    out = {'results': str(results), 'metric': metric, 'fail_above': fail_above, 'x': x, 'y': y,
+           'x_cells': xl, 'y_cells': yl, 'x_centres': xc.tolist(), 'y_centres': yc.tolist(),
+           'rows': int(len(m)), 'controllers': {}}
+    for c in spec.controllers:
+        mine = cols['controller'] == c
+        worst = np.full((len(yl), len(xl)), math.nan)
+        median = np.full_like(worst, math.nan)
+        fail = np.zeros_like(worst)
+        for j in range(len(yl)):
+            for i in range(len(xl)):
+                sel = mine & (xi == i) & (yi == j)
+                if sel.any():
+                    fail[j, i] = failed[sel].mean()
+                    vals = np.where(failed[sel], math.inf, m[sel])
+                    worst[j, i] = np.max(vals)
+                    median[j, i] = np.median(vals)
+        ok = mine & ~failed
+        out['controllers'][c] = {
+            'trials': int(mine.sum()), 'failed': int((mine & failed).sum()),
+            'p50': float(np.percentile(m[ok], 50)) if ok.any() else math.inf,
+            'p95': float(np.percentile(m[ok], 95)) if ok.any() else math.inf,
+            'max': float(np.max(m[ok])) if ok.any() else math.inf,
+            'worst': worst.tolist(), 'median': median.tolist(), 'failed_share': fail.tolist()}
+    worst_all = np.array([out['controllers'][c]['worst'] for c in spec.controllers])
+    best = np.argmin(np.where(np.isnan(worst_all), math.inf, worst_all), axis=0)
+    out['winner'] = [[list(spec.controllers)[k] if np.isfinite(np.nanmin(worst_all[:, j, i])) else None
+                      for i, k in enumerate(row)] for j, row in enumerate(best)]
+    return out
+
+
+def _fmt(v: float) -> str:
+    return '    FAIL' if v == math.inf else '       -' if math.isnan(v) else f'{v:8.1e}'
+
+
+def lines(r: dict) -> list[str]:
+    out = [f"{r['results']}: {r['rows']} trials; {r['metric']}, a trial fails when not ok or above "
+           f"{r['fail_above']:.0e}",
+           f"{'controller':<20} {'trials':>7} {'failed':>7} {'p50':>9} {'p95':>9} {'max':>9}"]
+    for c, d in r['controllers'].items():
+        out.append(f"{c:<20} {d['trials']:7d} {d['failed']:7d} {d['p50']:9.2e} {d['p95']:9.2e} {d['max']:9.2e}")
+    corner = r['y'].split('.')[-1] + ' / ' + r['x'].split('.')[-1]
+    head = f'{corner:>22}' + ''.join(f'{v:>9}' for v in r['x_cells'])
+    for c, d in r['controllers'].items():
+        out += ['', f'{c}: worst case over the other axes and seeds (FAIL: beyond the stability boundary)', head]
+        for label, row in zip(r['y_cells'], d['worst']):
+            out.append(f'{label:>22}' + ''.join(f' {_fmt(v)}' for v in row))
+    names = list(r['controllers'])
+    out += ['', 'lowest worst case: ' + ', '.join(f'{k} = {c}' for k, c in enumerate(names)), head]
+    for label, row in zip(r['y_cells'], r['winner']):
+        out.append(f'{label:>22}' + ''.join(f'{"-" if w is None else names.index(w):>9}' for w in row))
+    return out
+
+
+def plot(r: dict, out: Path, stem: str) -> Path:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+    names = list(r['controllers'])
+    fig, axs = plt.subplots(1, len(names) + 1, figsize=(4.2 * (len(names) + 1), 3.8), constrained_layout=True)
+    finite = [v for d in r['controllers'].values() for row in d['worst'] for v in row if np.isfinite(v)]
+    norm = LogNorm(min(finite), max(finite)) if finite else None
+    ext = (-0.5, len(r['x_cells']) - 0.5, -0.5, len(r['y_cells']) - 0.5)
+    for ax, c in zip(axs, names):
+        w = np.array(r['controllers'][c]['worst'], dtype=float)
+        im = ax.imshow(np.where(np.isfinite(w), w, np.nan), origin='lower', norm=norm, cmap='viridis',
+                       extent=ext, aspect='auto')
+        bad = ~np.isfinite(w) & ~np.isnan(w)
+        jj, ii = np.nonzero(bad)
+        ax.scatter(ii, jj, marker='x', color='red', s=40, label='fails (unstable or above limit)')
+        ax.set_title(f'{c}: worst-case {r["metric"]}', fontsize=9)
+        _ticks(ax, r)
+    fig.colorbar(im, ax=axs[:len(names)], label=f'worst-case {r["metric"]} [rad²]', shrink=0.9)
+    ax = axs[-1]
+    idx = np.array([[np.nan if w is None else names.index(w) for w in row] for row in r['winner']], dtype=float)
+    cmap = plt.get_cmap('tab10', max(len(names), 2))
+    ax.imshow(idx, origin='lower', cmap=cmap, vmin=-0.5, vmax=max(len(names), 2) - 0.5, extent=ext, aspect='auto')
+    for k, c in enumerate(names):
+        ax.plot([], [], 's', color=cmap(k), label=c)
+    ax.legend(fontsize=7, loc='upper right')
+    ax.set_title('lowest worst case', fontsize=9)
+    _ticks(ax, r)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f'{stem}.png'
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _ticks(ax, r: dict) -> None:
+    ax.set_xticks(range(len(r['x_cells'])), r['x_cells'], rotation=45, fontsize=7)
+    ax.set_yticks(range(len(r['y_cells'])), r['y_cells'], fontsize=7)
+    ax.set_xlabel(r['x'].split('.', 1)[1], fontsize=8)
+    ax.set_ylabel(r['y'].split('.', 1)[1], fontsize=8)
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f'{text} must be a finite number > 0')
+    return v
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog=PROG, description='Tables and figures from tsm-sweep results.')
+    p.add_argument('results', help='results directory of tsm-sweep')
+    p.add_argument('--x', help='axis across (default: the first numeric axis)')
+    p.add_argument('--y', help='axis up (default: the second)')
+    p.add_argument('--metric', default='mse_encoder')
+    p.add_argument('--fail-above', type=_positive, default=FAIL_ABOVE,
+                   help=f'a trial whose metric exceeds this fails (default {FAIL_ABOVE:g})')
+    p.add_argument('--bins', type=int, default=8, help='cells per sampled axis (default 8)')
+    p.add_argument('--plot', metavar='DIR', help='write the heatmaps and the winner map as a PNG')
+    p.add_argument('--json', action='store_true', help='one JSON object instead of the tables')
+    args = p.parse_args(argv)
+
+    def body() -> int:
+        if args.bins < 1:
+            raise CliError('--bins must be >= 1')
+        results = Path(args.results)
+        if not results.is_dir():
+            raise CliError(f'{results}: no such results directory')
+        r = report(results, x=args.x, y=args.y, metric=args.metric, fail_above=args.fail_above, bins=args.bins)
+        if args.json:
+            print(json.dumps(r, default=lambda v: None))
+        else:
+            print('\n'.join(lines(r)))
+        if args.plot:
+            print(f'wrote {plot(r, Path(args.plot), results.name)}', file=sys.stderr)
+        return 0
+    return run(PROG, body)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,321 @@
+"""Sweep specs: what to run, checked in full before any trial runs.
+
+A spec is a YAML mapping (docs/sweeps.md has the reference)::
+
+    scenario: rig-experiment          # base scenario (name or file)
+    duration: 20.0                    # optional, else the scenario's
+    controllers:                      # label -> tsm_controller values; {} = the scenario's own
+      adaptive: {}
+      pid: {kind: pid, pid.kp: 8.0, pid.ki: 128.0, pid.kd: 1.345}
+    axes:                             # node.parameter -> values
+      tsm_plant.environment.k_e: [0.2, 0.4185, 0.8]                 # a list
+      tsm_plant.tendon.stiffness: {start: 700, stop: 11200, num: 5, log: true}  # a grid
+      tsm_plant.configuration.mu: {start: 0.25, stop: 4, num: 5, log: true, factor: true}
+    sampling: {method: sobol, n: 64, seed: 0}   # optional: sample the ranged axes instead
+    seeds: [0, 1]                     # or {start: 0, count: 2}
+    metrics: [mse_encoder, max_abs_error_encoder]   # optional, default all
+    batch: 50                         # trials per task
+
+``factor: true`` makes the axis a multiplier of the base scenario's value. Trials are
+numbered in a fixed order (controller, then point, then seed), so a sweep can resume.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from tsm_tools.scenarios import NODES, Scenario, ScenarioError, load
+
+METRICS = ('mse_encoder', 'mse_truth', 'max_abs_error_encoder', 'max_abs_error_truth', 'rms_torque',
+           'saturated_controller', 'saturated_plant', 'samples')
+METHODS = ('random', 'lhs', 'sobol')
+SECTIONS = tuple(NODES) + ('tsm_sim',)
+KEYS = {'scenario', 'duration', 'controllers', 'axes', 'sampling', 'seeds', 'metrics', 'batch'}
+
+
+class SpecError(ValueError):
+    """A sweep spec that cannot run; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str                    # node.parameter, e.g. tsm_plant.tendon.stiffness
+    values: tuple[float, ...]    # grid or list values (empty when sampled)
+    low: float = math.nan        # range, for sampling
+    high: float = math.nan
+    log: bool = False
+    factor: bool = False         # values multiply the base scenario's value
+    base: float = 1.0
+
+    @property
+    def node(self) -> str:
+        return self.name.split('.', 1)[0]
+
+    @property
+    def parameter(self) -> str:
+        return self.name.split('.', 1)[1]
+
+    def actual(self, v: Any) -> Any:
+        return v * self.base if self.factor else v
+
+
+@dataclass(frozen=True)
+class Trial:
+    trial: int
+    controller: str
+    seed: int
+    point: tuple[tuple[str, Any], ...]     # (axis name, axis value), in axis order
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    scenario: str
+    duration: float | None
+    controllers: Mapping[str, Mapping[str, Any]]
+    axes: tuple[Axis, ...]
+    points: tuple[tuple[Any, ...], ...]    # one value per axis, grid or sampled
+    seeds: tuple[int, ...]
+    metrics: tuple[str, ...]
+    batch: int
+    text: str                              # the spec as given, kept beside the results
+
+    @property
+    def digest(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()[:16]
+
+    def __len__(self) -> int:
+        return len(self.controllers) * len(self.points) * len(self.seeds)
+
+    def trials(self) -> list[Trial]:
+        names = [a.name for a in self.axes]
+        out = []
+        for c in self.controllers:
+            for p in self.points:
+                for s in self.seeds:
+                    out.append(Trial(len(out), c, s, tuple(zip(names, p))))
+        return out
+
+    def batches(self) -> list[list[Trial]]:
+        t = self.trials()
+        return [t[i:i + self.batch] for i in range(0, len(t), self.batch)]
+
+    def job(self) -> 'Job':
+        """What a worker needs to run trials (small, whatever the number of points)."""
+        return Job(self.scenario, self.duration, dict(self.controllers), self.axes, self.metrics)
+
+
+@dataclass(frozen=True)
+class Job:
+    scenario: str
+    duration: float | None
+    controllers: Mapping[str, Mapping[str, Any]]
+    axes: tuple[Axis, ...]
+    metrics: tuple[str, ...]
+
+    def scenario_for(self, trial: Trial) -> Scenario:
+        """The trial's scenario: base, controller values, axis values, seed."""
+        return load(self.scenario, values=self.values_for(trial)).with_seed(trial.seed)
+
+    def values_for(self, trial: Trial) -> dict[str, dict[str, Any]]:
+        values: dict[str, dict[str, Any]] = {'tsm_controller': dict(self.controllers[trial.controller])}
+        by_name = {a.name: a for a in self.axes}
+        for name, v in trial.point:
+            a = by_name[name]
+            values.setdefault(a.node, {})[a.parameter] = a.actual(v)
+        return values
+
+
+def _number(key: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise SpecError(f'{key}: {v!r} is not a finite number')
+    return float(v)
+
+
+def _int(key: str, v: Any, low: int = 0) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        raise SpecError(f'{key}: {v!r} is not an integer >= {low}')
+    return v
+
+
+def _mapping(key: str, v: Any) -> Mapping:
+    if not isinstance(v, Mapping):
+        raise SpecError(f'{key}: must be a mapping, got {type(v).__name__}')
+    return v
+
+
+def _base_value(s: Scenario, name: str) -> Any:
+    node, param = name.split('.', 1)
+    obj = {'tsm_plant': s.plant, 'tsm_estimator': s.estimator, 'tsm_controller': s.controller,
+           'tsm_sim': s.sim}[node]
+    for part in param.split('.'):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _axis(name: str, raw: Any, sampled: bool) -> Axis:
+    key = f'axes.{name}'
+    if not isinstance(name, str) or '.' not in name or name.split('.', 1)[0] not in SECTIONS:
+        raise SpecError(f'{key}: an axis is named node.parameter with node one of {", ".join(SECTIONS)}')
+    if isinstance(raw, list):
+        if not raw:
+            raise SpecError(f'{key}: empty axis')
+        return Axis(name, tuple(raw))
+    raw = _mapping(key, raw)
+    unknown = sorted(set(raw) - {'start', 'stop', 'num', 'log', 'factor', 'values'})
+    if unknown:
+        raise SpecError(f'{key}.{unknown[0]}: unknown key (start, stop, num, log, factor, values)')
+    factor = bool(raw.get('factor', False))
+    if 'values' in raw:
+        vals = raw['values']
+        if not isinstance(vals, list) or not vals:
+            raise SpecError(f'{key}.values: empty axis')
+        return Axis(name, tuple(_number(f'{key}.values', v) if factor else v for v in vals), factor=factor)
+    for k in ('start', 'stop'):
+        if k not in raw:
+            raise SpecError(f'{key}: needs values, or start and stop')
+    lo, hi, log = _number(f'{key}.start', raw['start']), _number(f'{key}.stop', raw['stop']), bool(raw.get('log', False))
+    if log and (lo <= 0 or hi <= 0):
+        raise SpecError(f'{key}: a log axis needs start and stop > 0')
+    if sampled and 'num' not in raw:
+        return Axis(name, (), lo, hi, log, factor)
+    num = _int(f'{key}.num', raw.get('num'), 1)
+    grid = np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num)
+    return Axis(name, tuple(float(v) for v in grid), lo, hi, log, factor)
+
+
+def _samples(axes: Sequence[Axis], raw: Mapping) -> np.ndarray:
+    unknown = sorted(set(raw) - {'method', 'n', 'seed'})
+    if unknown:
+        raise SpecError(f'sampling.{unknown[0]}: unknown key (method, n, seed)')
+    method = raw.get('method', 'sobol')
+    if method not in METHODS:
+        raise SpecError(f'sampling.method: {method!r} is not one of {", ".join(METHODS)}')
+    n = _int('sampling.n', raw.get('n'), 1)
+    seed = _int('sampling.seed', raw.get('seed', 0))
+    d = len(axes)
+    if method == 'random':
+        u = np.random.default_rng(seed).random((n, d))
+    else:
+        from scipy.stats import qmc
+        engine = qmc.Sobol(d, scramble=True, seed=seed) if method == 'sobol' else qmc.LatinHypercube(d, seed=seed)
+        u = engine.random(n)
+    lo = np.array([math.log(a.low) if a.log else a.low for a in axes])
+    hi = np.array([math.log(a.high) if a.log else a.high for a in axes])
+    x = lo + u * (hi - lo)
+    for j, a in enumerate(axes):
+        if a.log:
+            x[:, j] = np.exp(x[:, j])
+    return x
+
+
+def parse(text: str, *, source: str = 'spec') -> SweepSpec:
+    """Parse and check a spec: every axis value (or range end) is loaded into the base
+    scenario with the node specs, so a bad name or value fails here, in one line."""
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SpecError(f'{source}: not YAML ({str(exc).splitlines()[0]})') from None
+    raw = _mapping(source, raw)
+    unknown = sorted(set(raw) - KEYS)
+    if unknown:
+        raise SpecError(f'{unknown[0]}: unknown key (one of {", ".join(sorted(KEYS))})')
+    if 'scenario' not in raw:
+        raise SpecError('scenario: missing (the base scenario, e.g. rig-experiment)')
+    scenario = str(raw['scenario'])
+    try:
+        base = load(scenario)
+    except ScenarioError as exc:
+        raise SpecError(f'scenario: {exc}') from None
+    duration = None if raw.get('duration') is None else _number('duration', raw['duration'])
+    if duration is not None and duration <= 0:
+        raise SpecError(f'duration: {duration} must be > 0')
+    controllers = _mapping('controllers', raw.get('controllers', {'scenario': {}}))
+    if not controllers:
+        raise SpecError('controllers: empty')
+    controllers = {str(k): dict(_mapping(f'controllers.{k}', v or {})) for k, v in controllers.items()}
+    for label, values in controllers.items():
+        try:
+            load(scenario, values={'tsm_controller': values})
+        except ScenarioError as exc:
+            raise SpecError(f'controllers.{label}: {exc}') from None
+    sampling = raw.get('sampling')
+    axes_raw = _mapping('axes', raw.get('axes', {}))
+    axes = [_axis(n, v, sampling is not None) for n, v in axes_raw.items()]
+    axes = [Axis(a.name, a.values, a.low, a.high, a.log, a.factor, _base(base, a)) if a.factor else a
+            for a in axes]
+    for a in axes:
+        probe = list(a.values) or [a.low, a.high]
+        for v in probe:
+            try:
+                load(scenario, values={a.node: {a.parameter: a.actual(v)}})
+            except ScenarioError as exc:
+                raise SpecError(f'axes.{a.name}: {exc}') from None
+    points = _points(axes, None if sampling is None else _mapping('sampling', sampling))
+    seeds_raw = raw.get('seeds', [0])
+    if isinstance(seeds_raw, Mapping):
+        start, count = _int('seeds.start', seeds_raw.get('start', 0)), _int('seeds.count', seeds_raw.get('count'), 1)
+        seeds = tuple(range(start, start + count))
+    elif isinstance(seeds_raw, list) and seeds_raw:
+        seeds = tuple(_int('seeds', s) for s in seeds_raw)
+    else:
+        raise SpecError('seeds: a non-empty list, or {start, count}')
+    if len(set(seeds)) != len(seeds):
+        raise SpecError('seeds: repeated seed')
+    for s in (min(seeds), max(seeds)):
+        try:
+            base.with_seed(s)
+            load(scenario, values={'tsm_plant': {'seed': s}})
+        except ScenarioError as exc:
+            raise SpecError(f'seeds: {exc}') from None
+    metrics = tuple(raw.get('metrics', METRICS))
+    bad = [m for m in metrics if m not in METRICS]
+    if bad or not metrics:
+        raise SpecError(f'metrics: {bad[0] if bad else "empty"!r} is not one of {", ".join(METRICS)}')
+    batch = _int('batch', raw.get('batch', 50), 1)
+    return SweepSpec(scenario, duration, controllers, tuple(axes), points, seeds, metrics, batch, text)
+
+
+def _base(base: Scenario, a: Axis) -> float:
+    try:
+        v = _base_value(base, a.name)
+    except AttributeError:
+        raise SpecError(f'axes.{a.name}: unknown parameter') from None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SpecError(f'axes.{a.name}: factor needs a numeric parameter, it is {v!r}')
+    return float(v)
+
+
+def _points(axes: Sequence[Axis], sampling: Mapping | None) -> tuple[tuple[Any, ...], ...]:
+    """Grid (every combination), or samples of the ranged axes crossed with the listed ones."""
+    if not axes:
+        if sampling is not None:
+            raise SpecError('sampling: needs at least one ranged axis')
+        return ((),)
+    ranged = [a for a in axes if not a.values]
+    if sampling is not None and not ranged:
+        raise SpecError('sampling: needs at least one axis given as start/stop without num')
+    samples = _samples(ranged, sampling) if sampling is not None else np.zeros((1, 0))
+    listed = [a for a in axes if a.values]
+    grids = np.array(np.meshgrid(*[np.arange(len(a.values)) for a in listed], indexing='ij')).reshape(len(listed), -1).T \
+        if listed else np.zeros((1, 0), dtype=int)
+    out = []
+    for g in grids:
+        for s in samples:
+            li, ri, row = iter(g), iter(s), []
+            for a in axes:
+                row.append(a.values[next(li)] if a.values else float(next(ri)))
+            out.append(tuple(row))
+    return tuple(out)
+
+
+def read(path: Path) -> SweepSpec:
+    if not path.is_file():
+        raise SpecError(f'{path}: no such file')
+    return parse(path.read_text(), source=str(path))
