@@ -9,6 +9,7 @@ YAML file and a ROS 2 parameter (the nodes declare their parameters from it).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from dataclasses import dataclass
@@ -127,9 +128,15 @@ class ParamGroup:
         """Cross-field checks; override where fields constrain each other."""
 
 
+@functools.lru_cache(maxsize=None)
+def _hints(cls: type) -> dict[str, Any]:
+    """The group's resolved field types (resolving them is most of the cost of a build)."""
+    return typing.get_type_hints(cls)
+
+
 def iter_specs(cls: type, prefix: str = '') -> Iterator[tuple[str, dataclasses.Field]]:
     """Yield ``(dotted_name, field)`` for every spec'd leaf of a (nested) group class."""
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     for f in dataclasses.fields(cls):
         sub = hints.get(f.name)
         if isinstance(sub, type) and dataclasses.is_dataclass(sub):
@@ -162,7 +169,7 @@ def build(cls: type[T], values: Mapping[str, Any], *, prefix: str = '') -> T:
 
 def _build(cls: type[T], flat: Mapping[str, Any], prefix: str, path: str) -> T:
     kwargs: dict[str, Any] = {}
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     for f in dataclasses.fields(cls):
         name = path + f.name
         sub = hints.get(f.name)

@@ -9,7 +9,9 @@ reads the true states, as in the paper's simulations), ``duration`` and the pape
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,9 +87,17 @@ SECTION_KEY = 'ros__parameters'
 
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
-        data = yaml.load(path.read_text(), Loader=ParamLoader)
+        text = path.read_text()
     except OSError as exc:
         raise ScenarioError(f'cannot read {path}: {exc.strerror}') from None
+    return copy.deepcopy(_parse_yaml(text, path))
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_yaml(text: str, path: Path) -> dict[str, Any]:
+    """Parsed once per file content (sweeps load one scenario for every trial)."""
+    try:
+        data = yaml.load(text, Loader=ParamLoader)
     except yaml.YAMLError as exc:
         raise ScenarioError(f'{path} is not valid YAML: {str(exc).splitlines()[0]}') from None
     if data is None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -110,8 +111,8 @@ def read_results(out: Path):
     return table.sort_by('trial')
 
 
-def prepare(out: Path, spec: SweepSpec, resume: bool) -> set[int]:
-    """Make or reopen RESULTS; the batches already done."""
+def prepare(out: Path, spec: SweepSpec, resume: bool, *, create: bool = True) -> set[int]:
+    """Check (and with ``create`` make) RESULTS for this spec; the batches already done."""
     stored = out / SPEC_FILE
     if resume:
         if not stored.is_file():
@@ -121,13 +122,14 @@ def prepare(out: Path, spec: SweepSpec, resume: bool) -> set[int]:
         return done_batches(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise CliError(f'--out {out} exists and is not empty: use --resume, or another directory')
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        tmp = stored.with_name(f'.{SPEC_FILE}.tmp')
-        tmp.write_text(spec.text)
-        os.replace(tmp, stored)
-    except OSError as exc:
-        raise CliError(f'--out {out}: {exc.strerror or exc}') from None
+    if create:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            tmp = stored.with_name(f'.{SPEC_FILE}.tmp')
+            tmp.write_text(spec.text)
+            os.replace(tmp, stored)
+        except OSError as exc:
+            raise CliError(f'--out {out}: {exc.strerror or exc}') from None
     return set()
 
 
@@ -136,7 +138,7 @@ def prepare(out: Path, spec: SweepSpec, resume: bool) -> set[int]:
 def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
     """A Dask client: on ``scheduler``, or on a new local cluster (127.0.0.1)."""
     import logging
-    from distributed import Client, LocalCluster
+    from distributed import Client
     logging.getLogger('distributed').setLevel(logging.ERROR)
     if scheduler is not None:
         try:
@@ -144,9 +146,22 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
         except (OSError, TimeoutError, ValueError) as exc:
             raise CliError(f'--scheduler {scheduler}: cannot reach it ({str(exc).splitlines()[0]})') from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1',
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # The worker processes inherit an ignored SIGINT: Ctrl+C in a terminal reaches the
+    # whole process group, and only this process should act on it (and close them).
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        cluster = _local(n)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     return Client(cluster), cluster
+
+
+def _local(n: int):
+    import logging
+    from distributed import LocalCluster
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1',
+                        # its HTTP server (health, metrics) on a free localhost port
+                        dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
 
 
 def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True) -> dict[str, float]:
@@ -165,14 +180,22 @@ def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True) -> dic
     try:
         for fut in as_completed(futures):
             i = futures[fut]
-            result = fut.result()
+            try:
+                result = fut.result()
+            except Exception as exc:      # the task itself failed (not a trial: those are rows)
+                raise CliError(f'batch {i} failed on the cluster: {type(exc).__name__}: '
+                               f'{str(exc).splitlines()[0] if str(exc) else ""}') from None
             write_part(out, i, spec, result['rows'])
             compute += result['compute_s']
             bar.update(len(result['rows']))
     finally:
         bar.close()
-        for fut in futures:
-            fut.cancel()
+        pending = [f for f in futures if not f.done()]
+        if pending:       # interrupted or failed: the scheduler would log every cancelled key
+            import logging
+            logging.getLogger('distributed').setLevel(logging.CRITICAL)
+            for fut in pending:
+                fut.cancel()
     return {'wall_s': time.perf_counter() - t0, 'compute_s': compute, 'batches': len(todo)}
 
 
@@ -185,9 +208,10 @@ def _bar(total: int, initial: int, enabled: bool):
 def sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None, workers: int | None = None,
           resume: bool = False, progress: bool = False) -> dict[str, float]:
     """Run a sweep end to end (the API behind the command)."""
-    prepare(out, spec, resume)
+    prepare(out, spec, resume, create=False)
     client, cluster = connect(scheduler, workers)
     try:
+        prepare(out, spec, resume)
         return execute(spec, out, client, progress=progress)
     finally:
         client.close()
@@ -218,18 +242,20 @@ def _positive_int(text: str) -> int:
 def _run(args: argparse.Namespace) -> int:
     spec = read(Path(args.spec))
     out = Path(args.out)
-    done = prepare(out, spec, args.resume)
+    done = prepare(out, spec, args.resume, create=False)
     n_batches = len(spec.batches())
     print(f'{PROG}: {len(spec)} trials ({len(spec.controllers)} controllers x {len(spec.points)} points x '
           f'{len(spec.seeds)} seeds) in {n_batches} batches -> {out}'
           + (f'; {len(done)} batches already done' if done else ''), file=sys.stderr)
     client, cluster = connect(args.scheduler, args.workers)
     try:
+        prepare(out, spec, args.resume)
         timing = execute(spec, out, client, progress=not args.no_progress)
     except KeyboardInterrupt:
         left = n_batches - len(done_batches(out))
-        raise CliError(f'interrupted: {left} of {n_batches} batches not done; '
-                       f'finished ones are in {out}, rerun with --resume') from None
+        print(f'{PROG}: error: interrupted: {left} of {n_batches} batches not done; '
+              f'finished ones are in {out}, rerun with --resume', file=sys.stderr)
+        return 130
     finally:
         client.close()
         if cluster is not None:

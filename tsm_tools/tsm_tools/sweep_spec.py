@@ -187,18 +187,22 @@ def _axis(name: str, raw: Any, sampled: bool) -> Axis:
         return Axis(name, (), lo, hi, log, factor)
     num = _int(f'{key}.num', raw.get('num'), 1)
     grid = np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num)
-    return Axis(name, tuple(float(v) for v in grid), lo, hi, log, factor)
+    # 12 digits: a log grid's 2800.0000000000014 is the 2800 the user meant
+    return Axis(name, tuple(float(f'{v:.12g}') for v in grid), lo, hi, log, factor)
 
 
-def _samples(axes: Sequence[Axis], raw: Mapping) -> np.ndarray:
+def _sampling(raw: Mapping) -> tuple[str, int, int]:
     unknown = sorted(set(raw) - {'method', 'n', 'seed'})
     if unknown:
         raise SpecError(f'sampling.{unknown[0]}: unknown key (method, n, seed)')
     method = raw.get('method', 'sobol')
     if method not in METHODS:
         raise SpecError(f'sampling.method: {method!r} is not one of {", ".join(METHODS)}')
-    n = _int('sampling.n', raw.get('n'), 1)
-    seed = _int('sampling.seed', raw.get('seed', 0))
+    return method, _int('sampling.n', raw.get('n'), 1), _int('sampling.seed', raw.get('seed', 0))
+
+
+def _samples(axes: Sequence[Axis], raw: Mapping) -> np.ndarray:
+    method, n, seed = _sampling(raw)
     d = len(axes)
     if method == 'random':
         u = np.random.default_rng(seed).random((n, d))
@@ -294,6 +298,8 @@ def _base(base: Scenario, a: Axis) -> float:
 
 def _points(axes: Sequence[Axis], sampling: Mapping | None) -> tuple[tuple[Any, ...], ...]:
     """Grid (every combination), or samples of the ranged axes crossed with the listed ones."""
+    if sampling is not None:
+        _sampling(sampling)
     if not axes:
         if sampling is not None:
             raise SpecError('sampling: needs at least one ranged axis')

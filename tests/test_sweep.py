@@ -1,0 +1,348 @@
+"""tsm-sweep and tsm-tune: specs checked up front, results equal to a serial run on a real
+Dask cluster (a `dask scheduler` and two `dask worker` processes on 127.0.0.1), a killed
+worker loses nothing, SIGINT then --resume completes with no duplicate and no gap."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tsm_tools.cli import CliError
+from tsm_tools.scenarios import load
+from tsm_tools.sweep import connect, read_results, serial, sweep, write_part
+from tsm_tools.sweep_report import report
+from tsm_tools.sweep_spec import SpecError, parse
+
+BIN = Path(sys.executable).parent
+SPEC = """\
+scenario: rig-experiment
+duration: 2.0
+controllers:
+  adaptive: {}
+  pid: {kind: pid, pid.kp: 8.0, pid.ki: 128.0, pid.kd: 1.345}
+axes:
+  tsm_plant.configuration.theta_0: {start: 1.0, stop: 9.0, num: 3}
+  tsm_plant.tendon.stiffness: {start: 700, stop: 11200, num: 3, log: true}
+seeds: [0, 1]
+batch: 5
+"""
+# Long enough to interrupt: 60 batches of 2 trials of 100 s.
+SLOW = """\
+scenario: rig-experiment-varied
+duration: 100.0
+axes:
+  tsm_plant.tendon.stiffness: {start: 1000, stop: 8000, num: 12, log: true}
+seeds: {start: 0, count: 10}
+batch: 2
+"""
+
+
+def spec_with(**changes) -> str:
+    raw = yaml.safe_load(SPEC)
+    raw.update(changes)
+    return yaml.safe_dump(raw, sort_keys=False)
+
+
+# --- specs ------------------------------------------------------------------------------
+
+def test_trials_are_numbered_controller_point_seed():
+    spec = parse(SPEC)
+    assert len(spec) == 2 * 9 * 2 and len(spec.batches()) == 8
+    t = spec.trials()
+    assert [x.trial for x in t] == list(range(36))
+    assert (t[0].controller, t[0].seed, t[1].seed, t[18].controller) == ('adaptive', 0, 1, 'pid')
+    assert dict(t[2].point) == {'tsm_plant.configuration.theta_0': 1.0, 'tsm_plant.tendon.stiffness': 2800.0}
+    s = spec.job().scenario_for(t[3])
+    assert (s.plant.configuration.theta_0, s.plant.tendon.stiffness, s.plant.seed) == (1.0, 2800.0, 1)
+    assert spec.job().scenario_for(t[20]).controller.pid.kp == 8.0
+
+
+@pytest.mark.parametrize('method', ['random', 'lhs', 'sobol'])
+def test_sampled_axes_are_seeded_and_in_range(method):
+    text = """\
+scenario: rig-experiment
+axes:
+  tsm_plant.tendon.stiffness: {start: 700, stop: 11200, log: true}
+  tsm_plant.configuration.mu: {start: 0.5, stop: 2.0, factor: true}
+  tsm_plant.environment.k_e: [0.2, 0.8]
+sampling: {method: %s, n: 16, seed: 3}
+""" % method
+    a, b = parse(text), parse(text)
+    assert a.points == b.points and len(a.points) == 32
+    k = np.array([p[0] for p in a.points])
+    mu = np.array([p[1] for p in a.points])
+    assert k.min() >= 700 and k.max() <= 11200 and len(set(k)) == 16
+    assert {p[2] for p in a.points} == {0.2, 0.8}
+    s = a.job().scenario_for(a.trials()[0])
+    assert s.plant.configuration.mu == pytest.approx(mu[0] * load('rig-experiment').plant.configuration.mu)
+    assert parse(text.replace('seed: 3', 'seed: 4')).points != a.points
+
+
+@pytest.mark.parametrize('text, match', [
+    (spec_with(axes={'tsm_plant.no_such': [1.0]}), r'axes\.tsm_plant\.no_such: .*unknown parameter tsm_plant\.no_such'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': [100.0, -5.0]}),
+     r'axes\.tsm_plant\.tendon\.stiffness: .*tsm_plant\.tendon\.stiffness = -5\.0 is invalid'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': []}), r'axes\.tsm_plant\.tendon\.stiffness: empty axis'),
+    (spec_with(axes={'plant.k': [1]}), r'axes\.plant\.k: an axis is named node\.parameter'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': {'start': 1, 'stop': 2, 'nmu': 3}}),
+     r'axes\.tsm_plant\.tendon\.stiffness\.nmu: unknown key'),
+    (spec_with(controllers={'x': {'kind': 'pdi'}}), r'controllers\.x: .*tsm_controller\.kind'),
+    (spec_with(controllers={'x': {'pid.kpp': 1.0}}), r'controllers\.x: .*unknown parameter tsm_controller\.pid\.kpp'),
+    (spec_with(controllers={}), r'controllers: empty'),
+    (spec_with(sampling={'method': 'halton', 'n': 4}), r"sampling\.method: 'halton' is not one of"),
+    (spec_with(seeds=[]), r'seeds: a non-empty list'),
+    (spec_with(seeds=[1, 1]), r'seeds: repeated seed'),
+    (spec_with(metrics=['mse']), r"metrics: 'mse' is not one of"),
+    (spec_with(scenario='no-such-scenario'), r"scenario: unknown scenario 'no-such-scenario'"),
+    (spec_with(batchsize=3), r'batchsize: unknown key'),
+    (spec_with(duration=-1.0), r'duration: -1.0 must be > 0'),
+    ('[1, 2]', r'spec: must be a mapping'),
+])
+def test_spec_errors_name_the_key(text, match):
+    with pytest.raises(SpecError, match=match):
+        parse(text)
+
+
+def test_bad_spec_is_one_line_before_anything_runs(tmp_path):
+    f = tmp_path / 'bad.yaml'
+    f.write_text(spec_with(axes={'tsm_plant.tendon.stiffness': [-1.0]}))
+    p = subprocess.run([BIN / 'tsm-sweep', f, '--out', tmp_path / 'out'], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and not (tmp_path / 'out').exists()
+    assert p.stderr.count('\n') == 1 and p.stderr.startswith('tsm-sweep: error: axes.tsm_plant.tendon.stiffness:')
+
+
+def test_unreachable_scheduler_is_one_line():
+    with pytest.raises(CliError, match=r'--scheduler tcp://127\.0\.0\.1:9: cannot reach it'):
+        connect('tcp://127.0.0.1:9', None, timeout=2.0)
+
+
+def test_out_must_be_new_unless_resumed(tmp_path):
+    spec = parse(SPEC)
+    (tmp_path / 'x').write_text('')
+    with pytest.raises(CliError, match='exists and is not empty: use --resume'):
+        sweep(spec, tmp_path, scheduler='tcp://127.0.0.1:9')
+    with pytest.raises(CliError, match=r'--resume: .* holds no sweep'):
+        sweep(spec, tmp_path, resume=True, scheduler='tcp://127.0.0.1:9')
+
+
+# --- a real cluster ---------------------------------------------------------------------
+
+class Cluster:
+    def __init__(self, root: Path, workers: int = 2):
+        self.root, self.procs, self.workers = root, [], []
+        root.mkdir(parents=True, exist_ok=True)
+        file = root / 'scheduler.json'
+        self.procs.append(self._start([BIN / 'dask', 'scheduler', '--host', '127.0.0.1', '--port', '0',
+                                       '--no-dashboard', '--scheduler-file', file], 'scheduler'))
+        deadline = time.monotonic() + 60
+        while not file.is_file() or not file.read_text().strip().endswith('}'):
+            assert time.monotonic() < deadline, 'scheduler did not start'
+            time.sleep(0.1)
+        self.address = json.loads(file.read_text())['address']
+        for i in range(workers):
+            w = self._start([BIN / 'dask', 'worker', '--scheduler-file', file, '--nthreads', '1', '--host',
+                             '127.0.0.1', '--no-dashboard', '--name', f'w{i}'], f'worker{i}')
+            self.procs.append(w)
+            self.workers.append(w)
+        from distributed import Client
+        with Client(self.address, timeout=30) as c:
+            c.wait_for_workers(workers, timeout=120)
+
+    def _start(self, cmd, name):
+        log = open(self.root / f'{name}.log', 'w')
+        return subprocess.Popen([str(c) for c in cmd], stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def kill(self, proc, sig=signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def close(self):
+        for p in reversed(self.procs):
+            self.kill(p, signal.SIGTERM)
+        for p in self.procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.kill(p)
+                p.wait(timeout=20)
+
+
+@pytest.fixture(scope='module')
+def cluster(tmp_path_factory):
+    c = Cluster(tmp_path_factory.mktemp('cluster'))
+    yield c
+    c.close()
+
+
+def test_sweep_on_a_cluster_equals_the_serial_run(cluster, tmp_path):
+    spec = parse(SPEC)
+    timing = sweep(spec, tmp_path / 'out', scheduler=cluster.address)
+    rows = read_results(tmp_path / 'out').to_pylist()
+    assert timing['batches'] == 8 and rows == serial(spec)
+    assert {r['status'] for r in rows} == {'ok'}
+    # a second run with --resume has nothing to do and changes nothing
+    assert sweep(spec, tmp_path / 'out', scheduler=cluster.address, resume=True)['batches'] == 0
+    assert read_results(tmp_path / 'out').to_pylist() == rows
+
+
+def _wait_for_parts(out: Path, n: int, proc, timeout: float = 300) -> int:
+    deadline = time.monotonic() + timeout
+    while len(list(out.glob('part-*.parquet'))) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, 'sweep made no progress'
+        time.sleep(0.05)
+    return len(list(out.glob('part-*.parquet')))
+
+
+def _run_slow(tmp_path: Path, *args) -> tuple[subprocess.Popen, Path, object]:
+    f = tmp_path / 'slow.yaml'
+    f.write_text(SLOW)
+    out = tmp_path / 'out'
+    proc = subprocess.Popen([str(BIN / 'tsm-sweep'), str(f), '--out', str(out), '--no-progress', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return proc, out, parse(SLOW)
+
+
+def test_killing_a_worker_mid_sweep_loses_no_trial(tmp_path):
+    c = Cluster(tmp_path / 'cluster')
+    try:
+        proc, out, spec = _run_slow(tmp_path, '--scheduler', c.address)
+        at_kill = _wait_for_parts(out, 2, proc)
+        c.kill(c.workers[0])
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err
+    finally:
+        c.close()
+    assert at_kill < len(spec.batches())
+    rows = read_results(out).to_pylist()
+    assert [r['trial'] for r in rows] == list(range(len(spec))) and rows == serial(spec)
+
+
+def test_sigint_then_resume_completes_without_duplicates(tmp_path):
+    proc, out, spec = _run_slow(tmp_path, '--workers', '2')
+    _wait_for_parts(out, 2, proc)
+    os.killpg(proc.pid, signal.SIGINT)      # as Ctrl+C in a terminal: the whole process group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 2 and lines[-1].startswith('tsm-sweep: error: interrupted: '), err
+    parts = sorted(out.glob('part-*.parquet'))
+    assert 0 < len(parts) < len(spec.batches()), 'the interrupt came after the sweep had finished'
+    assert not list(out.glob('.*.tmp'))
+    f = tmp_path / 'slow.yaml'
+    p = subprocess.run([BIN / 'tsm-sweep', f, '--out', out, '--no-progress', '--resume', '--workers', '2'],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert 'batches already done' in p.stderr
+    rows = read_results(out).to_pylist()
+    assert [r['trial'] for r in rows] == list(range(len(spec)))
+    assert rows == serial(spec)
+
+
+# --- report -----------------------------------------------------------------------------
+
+def test_report_worst_case_median_and_winner(tmp_path):
+    text = SPEC.replace('duration: 2.0', 'duration: 1.0')
+    spec = parse(text)
+    out = tmp_path / 'res'
+    out.mkdir()
+    (out / 'sweep.yaml').write_text(text)
+    rows = serial(spec)
+    rows[0]['status'], rows[0]['reason'] = 'unstable', 'injected'
+    for i, b in enumerate(spec.batches()):
+        write_part(out, i, spec, rows[b[0].trial:b[-1].trial + 1])
+    r = report(out, fail_above=1.0)
+    x, y = 'tsm_plant.configuration.theta_0', 'tsm_plant.tendon.stiffness'
+    assert (r['x'], r['y'], r['x_cells'], r['y_cells']) == (x, y, ['1', '5', '9'], ['700', '2800', '1.12e+04'])
+    for c in ('adaptive', 'pid'):
+        for j, ky in enumerate((700.0, 2800.0, 11200.0)):
+            for i, kx in enumerate((1.0, 5.0, 9.0)):
+                cell = [q for q in rows if q['controller'] == c and q[x] == kx and math.isclose(q[y], ky)]
+                vals = [math.inf if q['status'] != 'ok' else q['mse_encoder'] for q in cell]
+                assert r['controllers'][c]['worst'][j][i] == max(vals)
+                assert r['controllers'][c]['median'][j][i] == float(np.median(vals))
+    assert r['controllers']['adaptive']['worst'][0][0] == math.inf
+    assert r['controllers']['adaptive']['failed'] == 1
+    w = np.array([[r['controllers'][c]['worst'][j][i] for c in ('adaptive', 'pid')]
+                  for j in range(3) for i in range(3)])
+    assert [q for row in r['winner'] for q in row] == [('adaptive', 'pid')[k] for k in np.argmin(w, axis=1)]
+
+
+def test_report_cli_errors_are_one_line(tmp_path):
+    from tsm_tools.sweep import main
+    with pytest.raises(SystemExit) as e:
+        main(['report', str(tmp_path / 'none')])
+    assert e.value.code == 2
+
+
+# --- tuning -----------------------------------------------------------------------------
+
+TUNE = """\
+scenario: rig-experiment
+duration: 2.0
+controller: {kind: pid}
+gains:
+  pid.kp: {low: 0.5, high: 64, log: true}
+  pid.ki: {low: 1, high: 512, log: true}
+  pid.kd: {low: 0.01, high: 4, log: true}
+configurations:
+  axes: {tsm_plant.configuration.theta_0: [1.57, 4.71]}
+  seeds: [0]
+objective: worst
+trials: 3
+"""
+
+
+def test_tune_resumes_its_study_and_writes_params_tsm_sim_takes(cluster, tmp_path):
+    import optuna
+    from tsm_tools.tune import CANDIDATE, parse_tune
+    f = tmp_path / 'pid.yaml'
+    f.write_text(TUNE)
+    params = tmp_path / 'pid-params.yaml'
+    cmd = [BIN / 'tsm-tune', f, '--params', params, '--scheduler', cluster.address, '--no-progress']
+    for n in (3, 5):
+        p = subprocess.run(cmd + ['--trials', str(n)], capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr
+    study = optuna.load_study(study_name='pid', storage=f'sqlite:///{tmp_path / "pid-params.db"}')
+    assert [t.number for t in study.trials] == [0, 1, 2, 3, 4]
+    best = min(study.trials, key=lambda t: t.value)
+    s = load('rig-experiment', overrides=params)
+    assert s.controller.kind == 'pid'
+    assert (s.controller.pid.kp, s.controller.pid.ki, s.controller.pid.kd) == tuple(
+        best.params[k] for k in ('pid.kp', 'pid.ki', 'pid.kd'))
+    # the score is the worst configuration, recomputed here in this process
+    spec = parse_tune(TUNE)
+    from tsm_tools.sweep import run_batch
+    rows = [r for b in spec.configurations.batches() for r in run_batch(spec.job(best.params), b)['rows']]
+    assert best.value == max(r['mse_encoder'] for r in rows) == spec.score(rows)
+    assert f'worst encoder MSE {best.value:.6g}' in params.read_text()
+    assert CANDIDATE not in params.read_text()
+
+
+@pytest.mark.parametrize('change, match', [
+    ({'gains': {'pid.kp': {'low': 2.0, 'high': 1.0}}}, r'gains\.pid\.kp: low 2\.0 must be below high 1\.0'),
+    ({'gains': {'pid.kq': {'low': 1.0, 'high': 2.0}}}, r'gains\.pid\.kq: .*unknown parameter'),
+    ({'gains': {'pid.kp': {'low': -1.0, 'high': 2.0}}}, r'gains\.pid\.kp: .*pid\.kp = -1\.0 is invalid'),
+    ({'objective': 'best'}, r"objective: 'best' is not one of"),
+    ({'controller': {'kind': 'nope'}}, r'controller: .*kind'),
+    ({'configurations': {'axes': {'tsm_plant.tendon.stiffness': []}}}, r'axes\.tsm_plant\.tendon\.stiffness: empty axis'),
+    ({'trials': 0}, r'trials: 0 is not an integer >= 1'),
+])
+def test_tune_spec_errors_name_the_key(change, match):
+    from tsm_tools.tune import parse_tune
+    raw = yaml.safe_load(TUNE)
+    raw.update(change)
+    with pytest.raises(SpecError, match=match):
+        parse_tune(yaml.safe_dump(raw))

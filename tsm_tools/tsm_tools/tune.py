@@ -1,0 +1,258 @@
+"""tsm-tune: controller gains tuned with Optuna over a set of configurations, on Dask.
+
+    tsm-tune SPEC.yaml --params OUT.yaml [--storage URL] [--study NAME] [--trials N]
+                       [--scheduler ADDRESS] [--workers N] [--no-progress]
+
+The spec (docs/sweeps.md)::
+
+    scenario: rig-experiment
+    duration: 20.0
+    controller: {kind: pid}            # fixed tsm_controller values
+    gains:                             # searched: low/high, log scale if log: true
+      pid.kp: {low: 0.5, high: 64, log: true}
+    configurations:                    # what the objective is taken over: a sweep's axes,
+      axes: {tsm_plant.configuration.theta_0: [1.57, 3.14, 4.71]}   # sampling and seeds
+      seeds: [0]
+    objective: worst                   # worst, p95, mean or median of the encoder MSE
+    max_clipped: 0.01                  # a set clipping more of its commands scores inf
+    trials: 60
+    seed: 0                            # the TPE sampler's seed
+
+Each Optuna trial runs every configuration, in batches on the cluster, and scores the
+statistic of their encoder MSE; a configuration that is not ``ok`` scores inf. The study
+lives in Optuna's RDB storage (``sqlite:///OUT.db`` beside the params file by default, or
+a database URL shared by several tuners), so a rerun resumes it until it holds ``trials``
+finished trials. The best set is written as a ROS 2 parameter file that ``tsm-sim
+--params`` and ``tsm-launch --params`` take as it is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from tsm_tools.cli import CliError, run
+from tsm_tools.scenarios import ScenarioError, load
+from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, parse
+
+PROG = 'tsm-tune'
+OBJECTIVES = {'worst': np.max, 'p95': lambda v: np.percentile(v, 95), 'mean': np.mean, 'median': np.median}
+KEYS = {'scenario', 'duration', 'controller', 'gains', 'configurations', 'objective', 'max_clipped', 'trials',
+        'seed', 'batch'}
+CANDIDATE = 'candidate'
+
+
+@dataclass(frozen=True)
+class Gain:
+    name: str
+    low: float
+    high: float
+    log: bool
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    configurations: SweepSpec       # one controller, CANDIDATE: the fixed values
+    fixed: Mapping[str, Any]
+    gains: tuple[Gain, ...]
+    objective: str
+    max_clipped: float
+    trials: int
+    seed: int
+    text: str
+
+    def job(self, gains: Mapping[str, float]) -> Job:
+        c = self.configurations
+        return Job(c.scenario, c.duration, {CANDIDATE: {**self.fixed, **gains}}, c.axes,
+                   ('mse_encoder', 'saturated_controller', 'samples'))
+
+    def score(self, rows: list[dict]) -> float:
+        vals = []
+        for r in rows:
+            bad = (r['status'] != 'ok' or r['mse_encoder'] is None or not math.isfinite(r['mse_encoder'])
+                   or r['saturated_controller'] > self.max_clipped * r['samples'])
+            vals.append(math.inf if bad else r['mse_encoder'])
+        return float(OBJECTIVES[self.objective](np.array(vals)))
+
+
+def _num(key: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise SpecError(f'{key}: {v!r} is not a finite number')
+    return float(v)
+
+
+def parse_tune(text: str, *, source: str = 'spec') -> TuneSpec:
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SpecError(f'{source}: not YAML ({str(exc).splitlines()[0]})') from None
+    if not isinstance(raw, Mapping):
+        raise SpecError(f'{source}: must be a mapping')
+    unknown = sorted(set(raw) - KEYS)
+    if unknown:
+        raise SpecError(f'{unknown[0]}: unknown key (one of {", ".join(sorted(KEYS))})')
+    fixed = raw.get('controller') or {}
+    if not isinstance(fixed, Mapping):
+        raise SpecError('controller: must be a mapping of tsm_controller values')
+    conf = raw.get('configurations') or {}
+    if not isinstance(conf, Mapping):
+        raise SpecError('configurations: must be a mapping (axes, sampling, seeds)')
+    bad = sorted(set(conf) - {'axes', 'sampling', 'seeds'})
+    if bad:
+        raise SpecError(f'configurations.{bad[0]}: unknown key (axes, sampling, seeds)')
+    sweep = {'scenario': raw.get('scenario'), 'duration': raw.get('duration'),
+             'controllers': {CANDIDATE: dict(fixed)}, 'batch': raw.get('batch', 1), **conf}
+    if sweep['scenario'] is None:
+        raise SpecError('scenario: missing (the base scenario, e.g. rig-experiment)')
+    try:
+        configurations = parse(yaml.safe_dump(sweep, sort_keys=False), source=source)
+    except SpecError as exc:
+        msg = str(exc)
+        raise SpecError(msg.replace(f'controllers.{CANDIDATE}', 'controller')) from None
+    gains_raw = raw.get('gains')
+    if not isinstance(gains_raw, Mapping) or not gains_raw:
+        raise SpecError('gains: a non-empty mapping of controller parameter -> {low, high[, log]}')
+    gains = []
+    for name, g in gains_raw.items():
+        key = f'gains.{name}'
+        if not isinstance(g, Mapping) or 'low' not in g or 'high' not in g:
+            raise SpecError(f'{key}: needs low and high')
+        extra = sorted(set(g) - {'low', 'high', 'log'})
+        if extra:
+            raise SpecError(f'{key}.{extra[0]}: unknown key (low, high, log)')
+        lo, hi, log = _num(f'{key}.low', g['low']), _num(f'{key}.high', g['high']), bool(g.get('log', False))
+        if not lo < hi:
+            raise SpecError(f'{key}: low {lo} must be below high {hi}')
+        if log and lo <= 0:
+            raise SpecError(f'{key}: a log range needs low > 0')
+        for v in (lo, hi):
+            try:
+                load(configurations.scenario, values={'tsm_controller': {**fixed, name: v}})
+            except ScenarioError as exc:
+                raise SpecError(f'{key}: {exc}') from None
+        gains.append(Gain(str(name), lo, hi, log))
+    objective = raw.get('objective', 'worst')
+    if objective not in OBJECTIVES:
+        raise SpecError(f'objective: {objective!r} is not one of {", ".join(OBJECTIVES)}')
+    max_clipped = _num('max_clipped', raw.get('max_clipped', 0.01))
+    trials, seed = raw.get('trials', 50), raw.get('seed', 0)
+    for key, v in (('trials', trials), ('seed', seed)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == 'trials' else 0):
+            raise SpecError(f'{key}: {v!r} is not an integer >= {1 if key == "trials" else 0}')
+    return TuneSpec(configurations, dict(fixed), tuple(gains), objective, max_clipped, trials, seed, text)
+
+
+def evaluate(spec: TuneSpec, gains: Mapping[str, float], client) -> float:
+    """The objective of one gain set: every configuration, in batches on the cluster."""
+    from tsm_tools.sweep import run_batch
+    job = spec.job(gains)
+    futures = [client.submit(run_batch, job, b, pure=False) for b in spec.configurations.batches()]
+    rows = [r for f in futures for r in f.result()['rows']]
+    return spec.score(rows)
+
+
+def _nested(values: Mapping[str, Any]) -> dict:
+    out: dict = {}
+    for k, v in values.items():
+        node = out
+        *head, last = k.split('.')
+        for h in head:
+            node = node.setdefault(h, {})
+        node[last] = v
+    return out
+
+
+def params_text(spec: TuneSpec, study) -> str:
+    finished = [t for t in _finished(study) if math.isfinite(t.value)]
+    if not finished:
+        raise CliError(f'study {study.study_name!r}: no gain set of the ranges kept every configuration ok '
+                       f'and within max_clipped; widen the ranges or run more trials')
+    best = min(finished, key=lambda t: t.value)
+    values = {**spec.fixed, **best.params}
+    head = (f'# tsm-tune: study {study.study_name!r}, best of {len(_finished(study))} trials (trial {best.number}):\n'
+            f'# {spec.objective} encoder MSE {best.value:.6g} rad² over {len(spec.configurations.points) * len(spec.configurations.seeds)} '
+            f'configurations of {spec.configurations.scenario}\n')
+    return head + yaml.safe_dump({'tsm_controller': {'ros__parameters': _nested(values)}}, sort_keys=False)
+
+
+def _finished(study) -> list:
+    import optuna
+    return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+
+
+def tune(spec: TuneSpec, client, *, storage: str, study_name: str, progress: bool = False):
+    """Run (or resume) the study until it holds spec.trials finished trials."""
+    import optuna
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        study = optuna.create_study(study_name=study_name, storage=storage, direction='minimize',
+                                    sampler=optuna.samplers.TPESampler(seed=spec.seed), load_if_exists=True)
+    except (ValueError, ImportError) as exc:
+        raise CliError(f'--storage {storage}: {str(exc).splitlines()[0]}') from None
+    except Exception as exc:   # sqlalchemy's errors (unreachable database, bad URL)
+        raise CliError(f'--storage {storage}: {type(exc).__name__}: {str(exc).splitlines()[0]}') from None
+    left = spec.trials - len(_finished(study))
+
+    def objective(trial) -> float:
+        gains = {g.name: trial.suggest_float(g.name, g.low, g.high, log=g.log) for g in spec.gains}
+        return evaluate(spec, gains, client)
+
+    if left > 0:
+        study.optimize(objective, n_trials=left, show_progress_bar=progress)
+    return study
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog=PROG, description='Tune controller gains with Optuna over a set of '
+                                'configurations, trials evaluated on a Dask cluster.')
+    p.add_argument('spec', help='tuning spec (YAML)')
+    p.add_argument('--params', required=True, help='where to write the best gains (ROS 2 parameter file)')
+    p.add_argument('--storage', help='Optuna storage URL (default: sqlite:///PARAMS.db beside --params)')
+    p.add_argument('--study', help='study name (default: the spec file name)')
+    p.add_argument('--trials', type=int, help="finished trials to reach (default: the spec's)")
+    p.add_argument('--scheduler', help='address of a running Dask scheduler (default: a local cluster)')
+    p.add_argument('--workers', type=int, help='local cluster workers (default: one per core)')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    args = p.parse_args(argv)
+
+    def body() -> int:
+        from tsm_tools.sweep import connect
+        path = Path(args.spec)
+        if not path.is_file():
+            raise CliError(f'{path}: no such file')
+        spec = parse_tune(path.read_text(), source=str(path))
+        if args.trials is not None:
+            if args.trials < 1:
+                raise CliError(f'--trials {args.trials}: must be >= 1')
+            spec = TuneSpec(**{**spec.__dict__, 'trials': args.trials})
+        if args.workers is not None and args.workers < 1:
+            raise CliError(f'--workers {args.workers}: must be >= 1')
+        out = Path(args.params)
+        if not out.parent.is_dir():
+            raise CliError(f'--params {out}: directory {out.parent} does not exist')
+        storage = args.storage or f'sqlite:///{out.with_suffix(".db").resolve()}'
+        client, cluster = connect(args.scheduler, args.workers)
+        try:
+            study = tune(spec, client, storage=storage, study_name=args.study or path.stem,
+                         progress=not args.no_progress)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        text = params_text(spec, study)
+        out.write_text(text)
+        print(text.rstrip())
+        print(f'{PROG}: wrote {out}; study in {storage}', file=sys.stderr)
+        return 0
+    return run(PROG, body, SpecError)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
