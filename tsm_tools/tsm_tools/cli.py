@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable, NoReturn
 
@@ -23,3 +24,7 @@ def run(prog: str, body: Callable[[], int], *errors: type[BaseException]) -> int
         fail(prog, str(exc))
     except KeyboardInterrupt:
         fail(prog, 'interrupted', 130)
+    except BrokenPipeError:
+        # The reader went away (`| head`): stop writing, no traceback (Python's signal docs).
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1

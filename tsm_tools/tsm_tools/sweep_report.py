@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tsm_tools.cli import CliError, run
-from tsm_tools.sweep_spec import SpecError, read
+from tsm_tools.sweep_spec import SpecError, parse
 
 PROG = 'tsm-sweep report'
 FAIL_ABOVE = 1e-2      # rad²: an RMS error of 0.1 rad, a quarter of the 0.4 rad reference
@@ -44,7 +44,10 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
            fail_above: float = FAIL_ABOVE, bins: int = 8) -> dict:
     from tsm_tools.sweep import SPEC_FILE, read_results
     try:
-        spec = read(results / SPEC_FILE)
+        f = results / SPEC_FILE
+        if not f.is_file():
+            raise SpecError(f'{SPEC_FILE} missing: not a tsm-sweep results directory')
+        spec = parse(f.read_text(), source=str(f), base_dir=None)
     except SpecError as exc:
         raise CliError(f'{results}: {exc}') from None
     table = read_results(results)
@@ -69,6 +72,7 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
     xi, xl, xc = _cells(cols[x].astype(float), axes[x].values, axes[x].log, bins)
     yi, yl, yc = _cells(cols[y].astype(float), axes[y].values, axes[y].log, bins)
     out = {'results': str(results), 'metric': metric, 'fail_above': fail_above, 'x': x, 'y': y,
+           'x_label': _label(axes[x]), 'y_label': _label(axes[y]),
            'x_cells': xl, 'y_cells': yl, 'x_centres': xc.tolist(), 'y_centres': yc.tolist(),
            'rows': int(len(m)), 'controllers': {}}
     for c in spec.controllers:
@@ -98,6 +102,12 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
     return out
 
 
+def _label(a) -> str:
+    """The axis as a reader needs it: a factor axis says of what."""
+    name = a.name.split('.', 1)[1]
+    return f'{name} (x {a.base:.4g})' if a.factor else name
+
+
 def _fmt(v: float) -> str:
     return '    FAIL' if v == math.inf else '       -' if math.isnan(v) else f'{v:8.1e}'
 
@@ -108,8 +118,9 @@ def lines(r: dict) -> list[str]:
            f"{'controller':<20} {'trials':>7} {'failed':>7} {'p50':>9} {'p95':>9} {'max':>9}"]
     for c, d in r['controllers'].items():
         out.append(f"{c:<20} {d['trials']:7d} {d['failed']:7d} {d['p50']:9.2e} {d['p95']:9.2e} {d['max']:9.2e}")
-    corner = r['y'].split('.')[-1] + ' / ' + r['x'].split('.')[-1]
-    head = f'{corner:>22}' + ''.join(f'{v:>9}' for v in r['x_cells'])
+    corner = r['y_label'] + ' / ' + r['x_label']
+    out.append(f'cells: {corner}')
+    head = f'{"":>22}' + ''.join(f'{v:>9}' for v in r['x_cells'])
     for c, d in r['controllers'].items():
         out += ['', f'{c}: worst case over the other axes and seeds (FAIL: beyond the stability boundary)', head]
         for label, row in zip(r['y_cells'], d['worst']):
@@ -160,8 +171,8 @@ def plot(r: dict, out: Path, stem: str) -> Path:
 def _ticks(ax, r: dict) -> None:
     ax.set_xticks(range(len(r['x_cells'])), r['x_cells'], rotation=45, fontsize=7)
     ax.set_yticks(range(len(r['y_cells'])), r['y_cells'], fontsize=7)
-    ax.set_xlabel(r['x'].split('.', 1)[1], fontsize=8)
-    ax.set_ylabel(r['y'].split('.', 1)[1], fontsize=8)
+    ax.set_xlabel(r['x_label'], fontsize=8)
+    ax.set_ylabel(r['y_label'], fontsize=8)
 
 
 def _positive(text: str) -> float:

@@ -31,7 +31,8 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import yaml
 
-from tsm_tools.scenarios import NODES, Scenario, ScenarioError, load
+from tsm_msgs_py.params import flatten
+from tsm_tools.scenarios import NODES, Scenario, ScenarioError, _read_yaml, load
 
 METRICS = ('mse_encoder', 'mse_truth', 'max_abs_error_encoder', 'max_abs_error_truth', 'rms_torque',
            'saturated_controller', 'saturated_plant', 'samples')
@@ -219,7 +220,28 @@ def _samples(axes: Sequence[Axis], raw: Mapping) -> np.ndarray:
     return x
 
 
-def parse(text: str, *, source: str = 'spec') -> SweepSpec:
+def _controller(key: str, raw: Any, base_dir: Path | None) -> dict[str, Any]:
+    """A controller's tsm_controller values; ``{params: FILE}`` reads them from a parameter
+    file (e.g. what tsm-tune wrote), relative to the spec's directory."""
+    values = dict(_mapping(key, raw or {}))
+    if 'params' not in values:
+        return values
+    if set(values) != {'params'}:
+        raise SpecError(f'{key}: params comes alone (put the other values in the file)')
+    if base_dir is None:       # reading a finished sweep's spec: only the label matters
+        return {}
+    path = Path(str(values['params']))
+    path = path if path.is_absolute() else base_dir / path
+    try:
+        sections = _read_yaml(path)
+    except ScenarioError as exc:
+        raise SpecError(f'{key}.params: {exc}') from None
+    if set(sections) - {'tsm_controller'} or 'tsm_controller' not in sections:
+        raise SpecError(f'{key}.params: {path} must hold one tsm_controller section')
+    return flatten(sections['tsm_controller'])
+
+
+def parse(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.')) -> SweepSpec:
     """Parse and check a spec: every axis value (or range end) is loaded into the base
     scenario with the node specs, so a bad name or value fails here, in one line."""
     try:
@@ -243,7 +265,7 @@ def parse(text: str, *, source: str = 'spec') -> SweepSpec:
     controllers = _mapping('controllers', raw.get('controllers', {'scenario': {}}))
     if not controllers:
         raise SpecError('controllers: empty')
-    controllers = {str(k): dict(_mapping(f'controllers.{k}', v or {})) for k, v in controllers.items()}
+    controllers = {str(k): _controller(f'controllers.{k}', v, base_dir) for k, v in controllers.items()}
     for label, values in controllers.items():
         try:
             load(scenario, values={'tsm_controller': values})
@@ -324,4 +346,4 @@ def _points(axes: Sequence[Axis], sampling: Mapping | None) -> tuple[tuple[Any, 
 def read(path: Path) -> SweepSpec:
     if not path.is_file():
         raise SpecError(f'{path}: no such file')
-    return parse(path.read_text(), source=str(path))
+    return parse(path.read_text(), source=str(path), base_dir=path.parent)

@@ -1,0 +1,9 @@
+# tsm-tune: study 'tune-pid', best of 80 trials (trial 45):
+# worst encoder MSE 2.05829e-05 rad² over 12 configurations of rig-experiment
+tsm_controller:
+  ros__parameters:
+    kind: pid
+    pid:
+      kp: 9.852668258735783
+      ki: 146.36058774178156
+      kd: 1.931355082477662
