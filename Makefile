@@ -23,6 +23,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py
+	$(PY) benchmarks/sweep_speed.py
 	$(PY) benchmarks/graph_speed.py --realtime 120
 	$(PY) benchmarks/publish_cost.py
 	d=$$(mktemp -d) && $(PY) benchmarks/soak.py --duration 3600 --bag $$d/soak && \

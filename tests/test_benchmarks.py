@@ -32,3 +32,11 @@ def test_skeleton_refuses_bad_work_in_one_line(arg):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert '--work-us' in r.stderr and 'Traceback' not in r.stderr
+
+
+def test_sweep_speed_runs_and_reports_every_figure():
+    r = subprocess.run([sys.executable, str(BENCH / 'sweep_speed.py'), '--trials', '4', '--large', '4',
+                        '--batch', '2'], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    for what in ('serial (one process)', 'local cluster, 2 workers', 'scheduling overhead', '4 trials on 2 workers'):
+        assert what in r.stdout

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -346,3 +347,96 @@ def test_tune_spec_errors_name_the_key(change, match):
     raw.update(change)
     with pytest.raises(SpecError, match=match):
         parse_tune(yaml.safe_dump(raw))
+
+
+# --- what the README shows -------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / 'README.md').read_text()
+SECTION = README[README.index('## Sweeps and tuning'):README.index('## The velocity estimator')]
+SHOWN = ('tuned-vs-tuned', 'map-bend-stiffness', 'map-friction-environment')
+
+
+@pytest.fixture(scope='module')
+def shown(tmp_path_factory) -> dict[str, dict]:
+    """The README's sweeps, run serially here, and their reports."""
+    from tsm_tools.sweep_spec import read
+    out = {}
+    for name in SHOWN:
+        spec = read(ROOT / 'sweeps' / f'{name}.yaml')
+        d = tmp_path_factory.mktemp(name)
+        (d / 'sweep.yaml').write_text(spec.text)
+        rows = serial(spec)
+        for i, b in enumerate(spec.batches()):
+            write_part(d, i, spec, rows[b[0].trial:b[-1].trial + 1])
+        out[name] = {'report': report(d), 'rows': rows}
+    return out
+
+
+def test_readme_sweep_summaries_are_the_reports(shown):
+    from tsm_tools.sweep_report import lines
+    blocks = re.findall(r'\n((?:    .*\n)+)', SECTION)
+    blocks = [b for b in blocks if b.lstrip().startswith('controller ')]
+    assert len(blocks) == len(SHOWN)
+    for name, block in zip(SHOWN, blocks):
+        ls = lines(shown[name]['report'])
+        want = ls[1:[i for i, l in enumerate(ls) if l.startswith('cells:')][0] + 1]
+        assert [l[4:] for l in block.rstrip('\n').split('\n')] == want, name
+
+
+def test_readme_sweep_prose(shown):
+    t = shown['tuned-vs-tuned']['report']['controllers']
+    ratio = re.search(r"the PID's worst\s+case is (\d+)× lower than the adaptive law's", SECTION).group(1)
+    assert ratio == f"{t['adaptive (tuned)']['max'] / t['PID (tuned)']['max']:.0f}"
+    fails = re.search(r"the paper's settings fail (\d+) of the 12: at (\d+) N/m", SECTION).groups()
+    bad = [r for r in shown['tuned-vs-tuned']['rows'] if r['controller'] == 'adaptive (paper)'
+           and (r['status'] != 'ok' or r['mse_encoder'] > 1e-2)]
+    assert (str(len(bad)), {str(int(r['tsm_plant.tendon.stiffness'])) for r in bad}) == (fails[0], {fails[1]})
+    from tsm_controller.adaptive_backstepping import AdaptiveBacksteppingParams
+    tuned = yaml.safe_load((ROOT / 'sweeps/tuned/adaptive.yaml').read_text())['tsm_controller']['ros__parameters']
+    km, kd = re.search(r'k_m, k_D (\d+)× and (\d+)× below', SECTION).groups()
+    paper = AdaptiveBacksteppingParams()
+    assert (km, kd) == (f"{paper.k_m / tuned['adaptive_backstepping']['k_m']:.0f}",
+                        f"{paper.k_D / tuned['adaptive_backstepping']['k_D']:.0f}")
+    # the stability boundaries the prose names, from the bend x stiffness map
+    m = shown['map-bend-stiffness']['report']
+    rows_k = [float(v) for v in m['y_cells']]
+    fail = {c: [[v == math.inf for v in row] for row in m['controllers'][c]['worst']] for c in m['controllers']}
+    paper_all = [k for k, row in zip(rows_k, fail['adaptive (paper)']) if all(row)]
+    paper_some = [k for k, row in zip(rows_k, fail['adaptive (paper)']) if any(row) and not all(row)]
+    tuned_any = [k for k, row in zip(rows_k, fail['adaptive (tuned)']) if any(row)]
+    assert (max(paper_all), paper_some, tuned_any) == (1240.0, [1952.0], [500.0])
+    assert '1240 N/m of tendon stiffness and below at every bend angle' in SECTION
+    assert 'at 1952 N/m for the smaller bend angles' in SECTION and 'fails only at 500' in SECTION
+    assert min(k for k, row in zip(rows_k, fail['adaptive (tuned)']) if not any(row)) == 787.3
+    f = shown['map-friction-environment']['report']
+    for name in ('map-bend-stiffness', 'map-friction-environment'):
+        assert shown[name]['report']['controllers']['PID (tuned)']['failed'] == 0
+        assert {w for row in shown[name]['report']['winner'] for w in row} == {'PID (tuned)'}
+    worst = np.array(f['controllers']['PID (tuned)']['worst'])
+    j, i = np.unravel_index(np.argmax(worst), worst.shape)
+    assert (j, i) == (len(f['y_cells']) - 1, len(f['x_cells']) - 1)
+    assert f'friction ({worst[j, i]:.1e})'.replace('e-0', 'e-') in SECTION
+
+
+def test_readme_tuned_gains_are_the_files():
+    for study, file in (('tune-pid', 'pid'), ('tune-adaptive', 'adaptive')):
+        text = (ROOT / 'sweeps' / 'tuned' / f'{file}.yaml').read_text()
+        n, best = re.search(r'best of (\d+) trials \(trial (\d+)\)', text).groups()
+        value = re.search(r'worst encoder MSE (\S+)', text).group(1)
+        assert f'| `{study}` | {best} of {n} | {value} |' in SECTION
+        gains = yaml.safe_load(text)['tsm_controller']['ros__parameters']
+        kind = gains['kind']
+        row = re.search(rf'\| `{study}` \|[^\n]*\| ([^|\n]+) \|\n', SECTION).group(1)
+        for v in gains[kind].values():
+            assert f'{v:.4g}' in row, (study, v)
+
+
+@pytest.mark.parametrize('name', ['pid', 'adaptive'])
+def test_the_tuned_files_come_from_tsm_tune(cluster, tmp_path, name):
+    """Tuning again (a fresh study) writes the committed file, byte for byte."""
+    out = tmp_path / f'{name}.yaml'
+    p = subprocess.run([BIN / 'tsm-tune', ROOT / 'sweeps' / f'tune-{name}.yaml', '--params', out,
+                        '--scheduler', cluster.address, '--no-progress'], capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert out.read_text() == (ROOT / 'sweeps' / 'tuned' / f'{name}.yaml').read_text()
