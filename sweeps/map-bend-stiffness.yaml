@@ -1,7 +1,6 @@
 # Robustness map over the sheath's bend angle x the tendon stiffness, on the rig plant,
 # both axes beyond their documented ranges (pi/2-3pi rad, 1000-6000 N/m; docs/design.md §7):
-#   tsm-sweep sweeps/map-bend-stiffness.yaml --out results/map-bend-stiffness
-#   tsm-sweep report results/map-bend-stiffness --plot docs/figures
+#   tsm-sweep sweeps/map-bend-stiffness.yaml --out results/map-bend-stiffness --plot docs/figures
 scenario: rig-experiment
 duration: 20.0
 controllers:

@@ -1,7 +1,6 @@
 # The tuned gains against the untuned ones, on the configurations they were tuned on
 # (tune-pid.yaml, tune-adaptive.yaml):
-#   tsm-sweep sweeps/tuned-vs-tuned.yaml --out results/tuned-vs-tuned
-#   tsm-sweep report results/tuned-vs-tuned
+#   tsm-sweep sweeps/tuned-vs-tuned.yaml --out results/tuned-vs-tuned --report
 scenario: rig-experiment
 duration: 20.0
 controllers:

@@ -106,7 +106,8 @@ sampling: {method: %s, n: 16, seed: 3}
     (spec_with(metrics=['mse']), r"metrics: 'mse' is not one of"),
     (spec_with(scenario='no-such-scenario'), r"scenario: unknown scenario 'no-such-scenario'"),
     (spec_with(batchsize=3), r'batchsize: unknown key'),
-    (spec_with(duration=-1.0), r'duration: -1.0 must be > 0'),
+    (spec_with(duration=-1.0), r'duration: -1.0 s is shorter than one control period'),
+    (spec_with(duration=0.004), r'duration: 0.004 s is shorter than one control period \(0.01 s\)'),
     ('[1, 2]', r'spec: must be a mapping'),
 ])
 def test_spec_errors_name_the_key(text, match):

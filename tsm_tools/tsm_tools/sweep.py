@@ -1,6 +1,7 @@
 """tsm-sweep: controllers × parameter axes × seeds on a Dask cluster, results in Parquet.
 
     tsm-sweep SPEC.yaml --out RESULTS [--scheduler ADDRESS] [--workers N] [--resume] [--no-progress]
+              [--report] [--plot DIR]
     tsm-sweep report RESULTS [--x AXIS --y AXIS] [--metric M] [--plot DIR] [--json]
 
 Trials go out in batches (the spec's ``batch``), each run on the compiled batch path
@@ -142,9 +143,15 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
     logging.getLogger('distributed').setLevel(logging.ERROR)
     if scheduler is not None:
         try:
-            return Client(scheduler, timeout=timeout), None
+            client = Client(scheduler, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:
             raise CliError(f'--scheduler {scheduler}: cannot reach it ({str(exc).splitlines()[0]})') from None
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except TimeoutError:
+            client.close()
+            raise CliError(f'--scheduler {scheduler}: no worker joined within {timeout:g} s') from None
+        return client, None
     n = workers or os.cpu_count() or 1
     # The worker processes inherit an ignored SIGINT: Ctrl+C in a terminal reaches the
     # whole process group, and only this process should act on it (and close them).
@@ -266,6 +273,12 @@ def _run(args: argparse.Namespace) -> int:
         counts[s] = counts.get(s, 0) + 1
     print(f'{PROG}: {table.num_rows} rows in {out} (' + ', '.join(f'{k} {v}' for k, v in counts.items() if v)
           + f'); {timing["wall_s"]:.1f} s', file=sys.stderr)
+    if args.report or args.plot:
+        from tsm_tools.sweep_report import lines, plot, report
+        r = report(out)
+        print('\n'.join(lines(r)))
+        if args.plot:
+            print(f'wrote {plot(r, Path(args.plot), out.name)}', file=sys.stderr)
     return 0
 
 
@@ -282,6 +295,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--workers', type=_positive_int, help='local cluster workers (default: one per core)')
     p.add_argument('--resume', action='store_true', help='continue an interrupted sweep in --out')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    p.add_argument('--report', action='store_true', help='print the report (tsm-sweep report) at the end')
+    p.add_argument('--plot', metavar='DIR', help='and write its figure to DIR/<name of --out>.png')
     args = p.parse_args(argv)
     return run(PROG, lambda: _run(args), SpecError)
 

@@ -63,6 +63,8 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
             raise CliError(f'{flag}: the sweep needs two numeric axes for a map (it has {names})')
         if name not in axes:
             raise CliError(f'{flag}: {name!r} is not an axis of the sweep (axes: {", ".join(axes)})')
+        if name not in names:
+            raise CliError(f'{flag}: {name!r} is not a numeric axis (numeric axes: {", ".join(names)})')
     if x == y:
         raise CliError('--x and --y name the same axis')
     if metric not in cols:

@@ -260,8 +260,8 @@ def parse(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.'))
     except ScenarioError as exc:
         raise SpecError(f'scenario: {exc}') from None
     duration = None if raw.get('duration') is None else _number('duration', raw['duration'])
-    if duration is not None and duration <= 0:
-        raise SpecError(f'duration: {duration} must be > 0')
+    if duration is not None and not duration >= base.plant.period:
+        raise SpecError(f'duration: {duration} s is shorter than one control period ({base.plant.period} s)')
     controllers = _mapping('controllers', raw.get('controllers', {'scenario': {}}))
     if not controllers:
         raise SpecError('controllers: empty')
