@@ -147,3 +147,33 @@ def test_the_friction_and_load_figures_of_the_reference_bag():
     later = re.search(r'the friction torque \((\S+) N·m RMS, above\) is small next\s+to the elastic load '
                       r'\(up to (\S+) N·m\)', README).groups()
     assert later == (rms, load_max)
+
+
+def test_the_100hz_ablation_table():
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))
+    from ablation_100hz import markdown, rows
+    text = section('### Why the paper\'s gains go unstable at 100 Hz, and the fix')
+    shown = [line for line in text.splitlines() if line.startswith('| ') and not line.startswith('| controller')]
+    assert shown == [markdown(r) for r in rows()]
+    projection = next(r for r in rows() if r[0].startswith('projection of'))
+    assert round(projection[2] / 2000 * 4) == 1      # "a quarter of the commands"
+
+
+def test_the_multisine_range():
+    from tsm_controller.reference import ReferenceParams
+    from tsm_model import engine, reference
+    lo, hi = re.search(r'with (\S+) it spans\s+−(\S+)…\+(\S+) rad', README).groups()[1:]
+    f = engine.python(reference.multisine)
+    p = ReferenceParams()
+    y = [f(float(re.search(r'with (\S+) it spans', README).group(1)), p.frequency, k * 1e-3)[0]
+         for k in range(int(2000 / p.frequency))]     # one period of the three tones (ratios 1, 2.5, 4)
+    assert (f'{-min(y):.3f}', f'{max(y):.3f}') == (lo, hi)
+
+
+def test_the_bag_folder_name_in_bags_readme():
+    from tsm_tools.launch import default_bag
+    text = (Path(__file__).resolve().parents[1] / 'bags' / 'README.md').read_text()
+    name = default_bag('experiment', 3).name
+    assert re.fullmatch(r'experiment-s3-\d{8}-\d{6}', name)
+    assert '`bags/<scenario>-s<seed>-<YYYYmmdd-HHMMSS>/`' in text
