@@ -124,7 +124,7 @@ def test_bad_spec_is_one_line_before_anything_runs(tmp_path):
 
 
 def test_unreachable_scheduler_is_one_line():
-    with pytest.raises(CliError, match=r'--scheduler tcp://127\.0\.0\.1:9: cannot reach it'):
+    with pytest.raises(CliError, match=r'--scheduler tcp://127\.0\.0\.1:9: cannot reach a Dask scheduler there'):
         connect('tcp://127.0.0.1:9', None, timeout=2.0)
 
 
@@ -260,7 +260,7 @@ def test_report_worst_case_median_and_winner(tmp_path):
     spec = parse(text)
     out = tmp_path / 'res'
     out.mkdir()
-    (out / 'sweep.yaml').write_text(text)
+    (out / '_sweep.yaml').write_text(text)
     rows = serial(spec)
     rows[0]['status'], rows[0]['reason'] = 'unstable', 'injected'
     for i, b in enumerate(spec.batches()):
@@ -274,7 +274,7 @@ def test_report_worst_case_median_and_winner(tmp_path):
                 cell = [q for q in rows if q['controller'] == c and q[x] == kx and math.isclose(q[y], ky)]
                 vals = [math.inf if q['status'] != 'ok' else q['mse_encoder'] for q in cell]
                 assert r['controllers'][c]['worst'][j][i] == max(vals)
-                assert r['controllers'][c]['median'][j][i] == float(np.median(vals))
+                assert r['controllers'][c]['median'][j][i] == float(np.percentile(vals, 50, method='inverted_cdf'))
     assert r['controllers']['adaptive']['worst'][0][0] == math.inf
     assert r['controllers']['adaptive']['failed'] == 1
     w = np.array([[r['controllers'][c]['worst'][j][i] for c in ('adaptive', 'pid')]
@@ -365,8 +365,9 @@ def shown(tmp_path_factory) -> dict[str, dict]:
     out = {}
     for name in SHOWN:
         spec = read(ROOT / 'sweeps' / f'{name}.yaml')
-        d = tmp_path_factory.mktemp(name)
-        (d / 'sweep.yaml').write_text(spec.text)
+        from tsm_tools.sweep import prepare
+        d = tmp_path_factory.mktemp(name) / 'results'
+        prepare(d, spec, False)
         rows = serial(spec)
         for i, b in enumerate(spec.batches()):
             write_part(d, i, spec, rows[b[0].trial:b[-1].trial + 1])
@@ -441,3 +442,205 @@ def test_the_tuned_files_come_from_tsm_tune(cluster, tmp_path, name):
                         '--scheduler', cluster.address, '--no-progress'], capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
     assert out.read_text() == (ROOT / 'sweeps' / 'tuned' / f'{name}.yaml').read_text()
+
+
+# --- what a clumsy or unlucky user does (each once broke) -------------------------------
+
+@pytest.mark.parametrize('text, match', [
+    (spec_with(axes={'tsm_plant.seed': [0, 1]}), r'axes\.tsm_plant\.seed: the seed of each trial comes from seeds:'),
+    (spec_with(axes={'tsm_sim.duration': [1.0, 3.0]}), r'axes\.tsm_sim\.duration: the spec sets duration'),
+    (spec_with(axes={'tsm_sim.description': ['a', 'b']}), r'axes\.tsm_sim\.description: changes nothing'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': {'start': 0.5, 'stop': 2, 'num': 3, 'factor': 'false'}}),
+     r"axes\.tsm_plant\.tendon\.stiffness\.factor: 'false' is not true or false"),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': {'start': 1000, 'stop': 2000, 'num': 3, 'log': 'no'}}),
+     r"\.log: 'no' is not true or false"),
+    (spec_with(axes={'tsm_plant.tendon': [{'stiffness': 1000.0}]}), r"is not a number, a string or true/false"),
+    (spec_with(axes={'tsm_plant.tendon': [1.0]}), r'axes\.tsm_plant\.tendon: a parameter group'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': [1000.0, 1000.0]}), r'a value is listed twice'),
+    (spec_with(metrics=None), r'metrics: a non-empty list'),
+    (spec_with(metrics=5), r'metrics: a non-empty list'),
+    (spec_with(metrics=['mse_encoder', 'mse_encoder']), r'metrics: a metric is listed twice'),
+    (spec_with(seeds=[4294967296]), r'seeds: 4294967296 is not an integer >= 0 and <= 2147483647'),
+    (spec_with(seeds={'start': 0, 'count': 2, 'step': 5}), r'seeds\.step: unknown key'),
+    (spec_with(seeds={'start': 0, 'count': 10**8}), r'seeds\.count: .*<= 10000000'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': {'start': 1, 'stop': 2, 'num': 10**6}}), r'\.num: .*<= 100000'),
+    (spec_with(axes={'tsm_plant.tendon.stiffness': {'start': 1, 'stop': 2, 'num': 10**5},
+                     'tsm_plant.environment.k_e': {'start': 0.1, 'stop': 2, 'num': 10**5}}),
+     r'the spec makes 40000000000 trials, more than 10000000: split it'),
+    (spec_with(axes={'tsm_plant.configuration.components': {'start': 1, 'stop': 4}},
+               sampling={'method': 'sobol', 'n': 4}), r'an integer parameter cannot be sampled'),
+    (spec_with(controllers={1: {}, '1': {}}), r'controllers: two labels read the same'),
+    (spec_with(scenario=None), r'scenario: missing'),
+])
+def test_more_spec_errors_name_the_key(text, match):
+    with pytest.raises(SpecError, match=match):
+        parse(text)
+
+
+def test_spec_that_is_not_text_or_not_a_file(tmp_path):
+    from tsm_tools.sweep_spec import read
+    (tmp_path / 'bin.yaml').write_bytes(b'\xff\xfe\x00scenario')
+    with pytest.raises(SpecError, match=r'bin\.yaml: not a text \(UTF-8\) file'):
+        read(tmp_path / 'bin.yaml')
+    with pytest.raises(SpecError, match='a directory, not a spec file'):
+        read(tmp_path)
+
+
+def test_a_scenario_file_is_found_beside_the_spec_and_travels_with_the_job(tmp_path, monkeypatch):
+    from tsm_tools.sweep import run_batch
+    from tsm_tools.sweep_spec import read
+    sub = tmp_path / 'sub'
+    sub.mkdir()
+    (sub / 'mine.yaml').write_text((ROOT / 'tsm_tools/tsm_tools/scenarios/rig-experiment.yaml').read_text())
+    (sub / 'spec.yaml').write_text(SPEC.replace('scenario: rig-experiment', 'scenario: mine.yaml'))
+    monkeypatch.chdir(tmp_path)
+    spec = read(Path('sub/spec.yaml'))
+    (sub / 'mine.yaml').unlink()            # a worker elsewhere has no copy
+    rows = run_batch(spec.job(), spec.batches()[0])['rows']
+    assert [r['status'] for r in rows] == ['ok'] * 5
+    assert rows == serial(parse(SPEC))[:5]
+
+
+def _results(tmp_path: Path, text: str = SPEC.replace('duration: 2.0', 'duration: 0.5')):
+    from tsm_tools.sweep import prepare
+    spec = parse(text)
+    out = tmp_path / 'res'
+    prepare(out, spec, False)
+    rows = serial(spec)
+    for i, b in enumerate(spec.batches()):
+        write_part(out, i, spec, rows[b[0].trial:b[-1].trial + 1])
+    return spec, out, rows
+
+
+def test_resume_sets_a_damaged_part_aside_and_refuses_foreign_ones(tmp_path, capsys):
+    from tsm_tools.sweep import done_batches, prepare
+    spec, out, rows = _results(tmp_path)
+    (out / 'part-000003.parquet').write_bytes(b'PAR1trunc')
+    assert done_batches(out, spec) == set(range(8)) - {3}
+    assert (out / '.part-000003.damaged').is_file() and 'is damaged' in capsys.readouterr().err
+    write_part(out, 3, spec, rows[15:20])
+    import shutil
+    shutil.copy(out / 'part-000001.parquet', out / 'part-000009.parquet')
+    with pytest.raises(CliError, match=r'part-000009\.parquet is past the sweep\'s 8 batches'):
+        prepare(out, spec, True)
+    (out / 'part-000009.parquet').unlink()
+    shutil.copy(out / 'part-000001.parquet', out / 'part-000002.parquet')
+    with pytest.raises(CliError, match=r"part-000002\.parquet holds trials \[5, 6, 7\]\.\.\., not batch 2's"):
+        prepare(out, spec, True)
+    write_part(out, 2, spec, rows[10:15])
+    (out / 'part-extra.parquet').write_bytes(b'')
+    with pytest.raises(CliError, match=r'part-extra\.parquet is not a part of a sweep'):
+        prepare(out, spec, True)
+    (out / 'part-extra.parquet').unlink()
+    assert read_results(out).to_pylist() == rows
+
+
+def test_resume_refuses_when_a_params_file_changed(tmp_path):
+    from tsm_tools.sweep import prepare
+    from tsm_tools.sweep_spec import read
+    (tmp_path / 'p.yaml').write_text('tsm_controller:\n  ros__parameters:\n    kind: pid\n    pid: {kp: 8.0}\n')
+    f = tmp_path / 'spec.yaml'
+    f.write_text(spec_with(controllers={'pid': {'params': 'p.yaml'}}))
+    prepare(tmp_path / 'out', read(f), False)
+    prepare(tmp_path / 'out', read(f), True)
+    (tmp_path / 'p.yaml').write_text('tsm_controller:\n  ros__parameters:\n    kind: pid\n    pid: {kp: 30.0}\n')
+    with pytest.raises(CliError, match=r"a file the spec names .* has changed since .* was begun"):
+        prepare(tmp_path / 'out', read(f), True)
+
+
+def test_results_read_as_a_parquet_dataset(tmp_path):
+    import pyarrow.dataset as ds
+    spec, out, rows = _results(tmp_path)
+    table = ds.dataset(out, format='parquet').to_table().sort_by('trial')
+    assert table.to_pylist() == rows
+
+
+def test_report_json_is_strict_json_and_one_axis_sweeps_get_a_summary(tmp_path):
+    from tsm_tools.sweep import main
+    spec, out, rows = _results(tmp_path)
+    import contextlib
+    import io
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(['report', str(out), '--json', '--fail-above', '1e-4']) == 0
+    r = json.loads(buf.getvalue(), parse_constant=lambda c: pytest.fail(f'not JSON: {c}'))
+    assert None in [v for row in r['controllers']['adaptive']['worst'] for v in row]
+    one, out1, _ = _results(tmp_path / 'one', SPEC.replace('duration: 2.0', 'duration: 0.5').replace(
+        "  tsm_plant.tendon.stiffness: {start: 700, stop: 11200, num: 3, log: true}\n", ''))
+    r1 = report(out1)
+    assert 'x_cells' not in r1 and r1['controllers']['pid']['trials'] == 6
+    with pytest.raises(CliError, match='--metric: .controller. is not a metric of the sweep'):
+        report(out, metric='controller')
+    assert report(out, x='tsm_plant.tendon.stiffness')['y'] == 'tsm_plant.configuration.theta_0'
+
+
+def test_report_plot_of_an_all_zero_metric_and_bad_plot_dirs(tmp_path):
+    from tsm_tools.sweep_report import check_plot_dir, plot
+    spec, out, rows = _results(tmp_path)
+    r = report(out, metric='saturated_plant', fail_above=math.inf)
+    assert plot(r, tmp_path / 'figs', 'z').is_file()
+    (tmp_path / 'file').write_text('')
+    with pytest.raises(CliError, match=r'--plot .*file: a file, not a directory'):
+        check_plot_dir(tmp_path / 'file', 'z')
+    (tmp_path / 'figs' / 'd.png').mkdir()
+    with pytest.raises(CliError, match=r'd\.png there is a directory'):
+        check_plot_dir(tmp_path / 'figs', 'd')
+
+
+def test_tune_objectives_never_nan_and_gain_errors():
+    from tsm_tools.tune import parse_tune
+    spec = parse_tune(TUNE.replace('objective: worst', 'objective: p95'))
+    rows = [{'status': 'ok', 'mse_encoder': 1e-4, 'saturated_controller': 0, 'samples': 200},
+            {'status': 'ok', 'mse_encoder': 2e-4, 'saturated_controller': 0, 'samples': 200},
+            {'status': 'unstable', 'mse_encoder': None, 'saturated_controller': 0, 'samples': 50}]
+    assert spec.score(rows) == math.inf and spec.score(rows[:2]) == 2e-4
+    med = parse_tune(TUNE.replace('objective: worst', 'objective: median'))
+    assert med.score(rows[:2] + [rows[2]]) == 2e-4
+
+
+@pytest.mark.parametrize('change, match', [
+    ({'gains': {'adaptive_backstepping.alpha_1': {'low': 1.0, 'high': 2.0}}},
+     r'a gain of adaptive_backstepping, but the controller is pid'),
+    ({'gains': {'reference.amplitude': {'low': 0.1, 'high': 0.4}}}, r'the reference is the task, not a gain'),
+    ({'gains': {'watchdog.periods': {'low': 1.0, 'high': 4.0}}}, r'not a gain of pid'),
+    ({'gains': {'pid.kp': {'low': 1.0, 'high': 2.0, 'log': 'false'}}}, r"log: 'false' is not true or false"),
+    ({'max_clipped': -1}, r'max_clipped: -1.0 is not a share between 0 and 1'),
+])
+def test_more_tune_spec_errors(change, match):
+    from tsm_tools.tune import parse_tune
+    raw = yaml.safe_load(TUNE)
+    raw.update(change)
+    with pytest.raises(SpecError, match=match):
+        parse_tune(yaml.safe_dump(raw))
+
+
+def test_tune_params_path_checked_before_any_trial(tmp_path):
+    from tsm_tools.tune import check_params_path
+    with pytest.raises(CliError, match='a directory'):
+        check_params_path(tmp_path, None)
+    with pytest.raises(CliError, match='name it .yaml'):
+        check_params_path(tmp_path / 'x.db', None)
+    with pytest.raises(CliError, match='does not exist'):
+        check_params_path(tmp_path / 'no' / 'x.yaml', None)
+    with pytest.raises(CliError, match='in-memory database'):
+        check_params_path(tmp_path / 'x.yaml', 'sqlite:///')
+
+
+def test_a_resumed_study_searches_on_and_another_spec_is_refused(cluster, tmp_path):
+    import optuna
+    from distributed import Client
+    from tsm_tools.tune import parse_tune, tune
+    spec = parse_tune(TUNE.replace('duration: 2.0', 'duration: 0.5'))
+    storage = f'sqlite:///{tmp_path / "s.db"}'
+    with Client(cluster.address) as client:
+        tune(spec, client, storage=storage, study_name='s')
+        tune(parse_tune(TUNE.replace('duration: 2.0', 'duration: 0.5').replace('trials: 3', 'trials: 3')),
+             client, storage=storage, study_name='s')      # same spec: resumes, nothing left to do
+        import dataclasses
+        tune(dataclasses.replace(spec, trials=5), client, storage=storage, study_name='s')
+        with pytest.raises(CliError, match="study 's' in .* was made by another spec"):
+            tune(parse_tune(TUNE.replace('duration: 2.0', 'duration: 1.0')), client, storage=storage,
+                 study_name='s')
+    trials = optuna.load_study(study_name='s', storage=storage).trials
+    points = [tuple(t.params.values()) for t in trials]
+    assert len(points) == 5 and len(set(points)) == 5

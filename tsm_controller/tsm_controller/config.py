@@ -12,9 +12,19 @@ from tsm_controller.reference import ReferenceParams
 from tsm_msgs_py.params import ParamGroup, spec
 
 
+# The registry: kind -> control law. A new law adds its module, its line here, its
+# parameter group below (named as its kind) and its tests.
+CONTROLLERS: dict[str, type[Controller]] = {
+    'adaptive_backstepping': AdaptiveBackstepping,
+    'pid': Pid,
+    'cascade': Cascade,
+}
+KINDS = tuple(CONTROLLERS)
+
+
 @dataclass(frozen=True)
 class ControllerConfig(ParamGroup):
-    kind: str = spec('adaptive_backstepping', choices=('adaptive_backstepping', 'pid', 'cascade'),
+    kind: str = spec('adaptive_backstepping', choices=KINDS,
                      doc='control law', read_only=True)
     reference: ReferenceParams = field(default_factory=ReferenceParams)
     adaptive_backstepping: AdaptiveBacksteppingParams = field(default_factory=AdaptiveBacksteppingParams)
@@ -27,9 +37,9 @@ class ControllerConfig(ParamGroup):
 
 
 def make_controller(config: ControllerConfig) -> Controller:
-    """A fresh controller of the configured kind."""
-    if config.kind == 'adaptive_backstepping':
-        return AdaptiveBackstepping(config.adaptive_backstepping)
-    if config.kind == 'cascade':
-        return Cascade(config.cascade)
-    return Pid(config.pid)
+    """A fresh controller of the configured kind (an unknown kind is an error, never a PID)."""
+    try:
+        law = CONTROLLERS[config.kind]
+    except KeyError:
+        raise ValueError(f'unknown controller kind {config.kind!r} (one of {", ".join(KINDS)})') from None
+    return law(getattr(config, config.kind))

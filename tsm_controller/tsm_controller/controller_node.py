@@ -39,12 +39,12 @@ class ControllerNode(TsmNode):
         self.controller = make_controller(self.config)
         self.reference = Reference(self.config.reference)
         qos = c.qos_profile()
-        self.pubs = {t: self.create_publisher(JointState, t, qos)
+        self.pubs = {t: self.create_publisher(JointState, c.endpoint(t), qos)
                      for t in (c.COMMAND, c.REFERENCE, c.CONTROLLER_STATE)}
         self.watchdog = ParameterGroup(self, WatchdogParams, prefix='watchdog.',
                                        on_change=self._set_watchdog).value
-        self.sub = self.create_subscription(JointState, c.ESTIMATE, self.on_estimate, qos, raw=True)
-        self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.DIAGNOSTICS, qos)
+        self.sub = self.create_subscription(JointState, c.endpoint(c.ESTIMATE), self.on_estimate, qos, raw=True)
+        self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
         self.pubs[c.DIAGNOSTICS] = self.diag
         self.gate = ReadyGate(self, c.CONTROLLER, peers)
         self.gate.publishers.update(self.pubs)

@@ -25,9 +25,9 @@ class EstimatorNode(TsmNode):
         peers = declare_peers(self, [c.PLANT, c.ESTIMATOR, c.CONTROLLER])
         self.actuator, self.joint = make_estimator(self.config), make_estimator(self.config)
         qos = c.qos_profile()
-        self.pub = self.create_publisher(JointState, c.ESTIMATE, qos)
-        self.sub = self.create_subscription(JointState, c.ENCODERS, self.on_encoders, qos, raw=True)
-        self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.DIAGNOSTICS, qos)
+        self.pub = self.create_publisher(JointState, c.endpoint(c.ESTIMATE), qos)
+        self.sub = self.create_subscription(JointState, c.endpoint(c.ENCODERS), self.on_encoders, qos, raw=True)
+        self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
         self.gate = ReadyGate(self, c.ESTIMATOR, peers)
         self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
         self.gate.subscriptions[c.ENCODERS] = self.sub

@@ -134,6 +134,46 @@ SUBSCRIBES = {
 READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
 
 
+# Namespaces. The names above are the contract's names, as a graph in the root namespace
+# uses them (and as bags and tools speak of them). A node creates its endpoints on
+# endpoint(name): relative, so that `-r __ns:=/left` (or tsm-launch --namespace) moves the
+# whole graph. /clock stays absolute, as rclpy's time source reads it; a namespaced graph
+# remaps it (clock_remap) so that two lockstep graphs on one domain keep their own time.
+
+def endpoint(name: str) -> str:
+    """The name a node creates its publisher or subscription on."""
+    return name if name == CLOCK else name.lstrip('/')
+
+
+def check_namespace(namespace: str) -> str:
+    """A ROS 2 namespace, normalized to '/a/b' ('/' for the root); ValueError if invalid."""
+    import re
+    ns = '/' + namespace.strip('/') if namespace not in ('', '/') else '/'
+    if ns != '/' and not re.fullmatch(r'(/[A-Za-z_][A-Za-z0-9_]*)+', ns):
+        raise ValueError(f'{namespace!r} is not a ROS 2 namespace (/name[/name...], letters, digits, _)')
+    return ns
+
+
+def resolved(name: str, namespace: str = '/') -> str:
+    """Where a contract topic lives in a graph under ``namespace`` (as a bag records it)."""
+    ns = check_namespace(namespace)
+    return name if ns == '/' else ns + name
+
+
+def clock_remap(namespace: str) -> list[str]:
+    """The --ros-args remap a node of a namespaced graph needs for its sim time."""
+    ns = check_namespace(namespace)
+    return [] if ns == '/' else ['-r', f'{CLOCK}:={ns}{CLOCK}']
+
+
+def contract_name(recorded: str, namespace: str = '/') -> str:
+    """The contract name of a topic recorded under ``namespace`` (inverse of resolved)."""
+    ns = check_namespace(namespace)
+    if ns != '/' and recorded.startswith(ns + '/'):
+        return recorded[len(ns):]
+    return recorded
+
+
 def subscribers_of(topic: str, peers: Sequence[str]) -> int:
     return sum(1 for role in peers if topic in SUBSCRIBES[role])
 

@@ -153,9 +153,9 @@ class ReadyGate:
         self.node, self.role, self.peers = node, role, peers
         qos = QoSProfile(depth=len(contract.ROLES), reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._pub = node.create_publisher(String, contract.READY, qos)
+        self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
         self.heard: set[str] = set()
-        node.create_subscription(String, contract.READY, lambda m: self.heard.add(m.data), qos)
+        node.create_subscription(String, contract.endpoint(contract.READY), lambda m: self.heard.add(m.data), qos)
         self.announced = False
         self.publishers: dict[str, Any] = {}
         self.subscriptions: dict[str, Any] = {}
@@ -348,6 +348,16 @@ def die_with_parent() -> bool:
     return os.getppid() == int(parent)   # the launcher may have died before prctl
 
 
+def check_overrides(node: Node) -> None:
+    """Refuse a parameter given on the command line or in a matching parameter file that
+    the node does not have (rcl would keep it unused, and the run go on without it)."""
+    given = getattr(node, '_parameter_overrides', {})
+    unknown = sorted(set(given) - set(node._parameters))
+    if unknown:
+        raise ParameterError(f'unknown parameter {unknown[0]!r} for node {node.get_fully_qualified_name()} '
+                             f'(from -p or a parameter file section for it)')
+
+
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
              *, drain: float = 0.0, executor: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
@@ -373,6 +383,7 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         return 2
     try:
         node = make_node()
+        check_overrides(node)
         spinner = make_executor(executor)
         spinner.add_node(node)
         profile_dir = os.environ.get('TSM_PROFILE_DIR')

@@ -41,16 +41,16 @@ class PlantNode(TsmNode):
         self.period_ns = c.sample_ns(1, self.params.period)
         self.samples = int(round(self.run.duration / self.params.period)) if self.run.duration else 0
         qos = c.qos_profile()
-        self.pubs = {t: self.create_publisher(c.message_class(ty), t, qos) for t, ty in (
+        self.pubs = {t: self.create_publisher(c.message_class(ty), c.endpoint(t), qos) for t, ty in (
             (c.CLOCK, c.CLOCK_TYPE), (c.ENCODERS, c.JOINT_STATE), (c.LOADCELLS, c.JOINT_STATE),
             (c.TRUTH, c.JOINT_STATE), (c.PLANT_STATE, c.JOINT_STATE),
             (c.DIAGNOSTICS, c.DIAGNOSTIC_TYPE))}
-        self.sub = self.create_subscription(JointState, c.COMMAND, self.on_command, qos, raw=True)
+        self.sub = self.create_subscription(JointState, c.endpoint(c.COMMAND), self.on_command, qos, raw=True)
         # Backpressure from the recorder (lockstep only): see contract.RECORDER_LEAD.
         self.recorder_ns: int | None = -1 if c.RECORDER in peers.roles else None
         self.held = False
         self.progress_sub = self.create_subscription(
-            c.message_class(c.CLOCK_TYPE), c.RECORDER_PROGRESS, self.on_recorder_progress, qos)
+            c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), self.on_recorder_progress, qos)
         self.gate = ReadyGate(self, c.PLANT, peers, on_all_ready=self.start)
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.COMMAND] = self.sub

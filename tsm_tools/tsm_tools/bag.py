@@ -6,6 +6,7 @@ the layout is fixed by the contract, and the analysis of an hour-long bag stays 
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -213,6 +214,15 @@ def custom_data(bag: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()}
 
 
+def bag_namespace(bag: Path) -> str:
+    """The namespace of the graph that recorded the bag ('/' when not recorded)."""
+    ns = custom_data(bag).get('namespace', '/')
+    try:
+        return c.check_namespace(ns)
+    except ValueError as exc:
+        raise BagError(f"{Path(bag) / 'metadata.yaml'}: custom_data namespace: {exc}") from None
+
+
 def check_types(scanned, path: Path) -> None:
     """A one-line :class:`BagError` if a contract topic is stored with another message type."""
     types = {t.name: t.type for t in c.ALL_TOPICS}
@@ -227,6 +237,7 @@ def scan_bag(bag: Path):
     """Scan every .mcap file of a bag (see :mod:`tsm_tools.mcap_scan`)."""
     from tsm_tools.mcap_scan import McapFormatError, Scan, scan
     total = Scan(data_crc=True)
+    namespace = bag_namespace(bag)
     for path in mcap_files(bag):
         if path.stat().st_size == 0:
             raise BagError(f'{path}: empty file, not an MCAP bag')
@@ -235,6 +246,9 @@ def scan_bag(bag: Path):
         except McapFormatError as exc:
             hint = '; tsm-bag-recover copies its intact chunks' if str(exc).startswith('damaged') else ''
             raise BagError(f'{path}: {exc}{hint}') from None
+        if namespace != '/':      # a namespaced graph's topics, under their contract names
+            part.channels = {cid: dataclasses.replace(ch, topic=c.contract_name(ch.topic, namespace))
+                             for cid, ch in part.channels.items()}
         check_types(part, path)
         if part.truncated:
             raise BagError(f'{path}: truncated MCAP file (the recording was cut short); '

@@ -43,7 +43,7 @@ START_ORDER = (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT)
 # The recorder yields the CPU to the control loop (it lags safely: lockstep backpressure,
 # a 10 s QoS history in realtime).
 NICE = {c.RECORDER: 10}
-DOMAIN_RANGE = range(1, 200)
+DOMAIN_RANGE = range(1, 102)      # ROS 2 advises 0-101 (higher ids clash with ephemeral ports)
 # Fast DDS maps a domain to UDP ports 7400 + 250·id + ...: 232 is the last that fits.
 DOMAIN_ID_MAX = 232
 # Longest run tsm-launch accepts [s sim]: 10 days, 8.64e7 samples at 100 Hz.
@@ -62,11 +62,14 @@ class _NoAliases(yaml.SafeDumper):
 class Domain:
     """A ROS_DOMAIN_ID held for this run through an advisory lock file."""
 
-    def __init__(self, requested: int | None = None) -> None:
+    def __init__(self, requested: int | None = None, namespace: str = '/') -> None:
         LOCK_DIR.mkdir(exist_ok=True)
         ids = [requested] if requested is not None else random.sample(DOMAIN_RANGE, len(DOMAIN_RANGE))
+        # Two graphs share a domain when their namespaces differ (their topics, /clock
+        # included, do not meet): the lock is per domain and namespace.
+        suffix = '' if namespace == '/' else '-' + namespace.strip('/').replace('/', '.')
         for i in ids:
-            fh = open(LOCK_DIR / f'{i}.lock', 'w')
+            fh = open(LOCK_DIR / f'{i}{suffix}.lock', 'w')
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
@@ -75,8 +78,9 @@ class Domain:
             self.id, self._fh = i, fh
             return
         if requested is not None:
-            raise CliError(f'ROS domain {requested} is held by another tsm-launch run (or by nodes '
-                           'of one that are still exiting); choose another --domain-id')
+            raise CliError(f'ROS domain {requested} (namespace {namespace}) is held by another tsm-launch '
+                           'run (or by nodes of one that are still exiting); choose another --domain-id '
+                           'or --namespace')
         raise CliError('no free ROS domain id (every one is held by another tsm-launch run)')
 
     @property
@@ -136,8 +140,9 @@ class Interrupted(Exception):
 
 
 def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path,
-                    extra: dict) -> dict:
-    """The ROS 2 parameter file of the run, one section per node."""
+                    extra: dict, namespace: str = '/') -> dict:
+    """The ROS 2 parameter file of the run, one section per node, keyed by the node's
+    fully qualified name (rcl matches a section to a node by it)."""
     lockstep = mode == 'lockstep'
     samples = int(round(duration / scenario.plant.period))
     peers = list(c.ROLES)
@@ -154,7 +159,8 @@ def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path
                          'expect_clock': lockstep,
                          'metadata': json.dumps(extra)},
     }
-    return {node: {'ros__parameters': values} for node, values in sections.items()}
+    prefix = '' if namespace == '/' else namespace + '/'
+    return {prefix + node: {'ros__parameters': values} for node, values in sections.items()}
 
 
 def child_env(domain: int, log_dir: Path) -> dict[str, str]:
@@ -177,7 +183,7 @@ class Graph:
     """The node processes of one run."""
 
     def __init__(self, params_file: Path, work: Path, env: dict[str, str],
-                 keep_fds: tuple[int, ...] = ()) -> None:
+                 keep_fds: tuple[int, ...] = (), namespace: str = '/') -> None:
         self.nodes: dict[str, NodeProcess] = {}
         # Each node dies with this process (node_support.die_with_parent reads this).
         env = {**env, PARENT_ENV: str(os.getpid())}
@@ -187,7 +193,8 @@ class Graph:
         for role in START_ORDER:
             log = work / f'{c.NODE_NAMES[role]}.log'
             proc = subprocess.Popen(
-                [sys.executable, '-m', MODULES[role], '--ros-args', '--params-file', str(params_file)],
+                [sys.executable, '-m', MODULES[role], '--ros-args', '--params-file', str(params_file),
+                 *([] if namespace == '/' else ['-r', f'__ns:={namespace}']), *c.clock_remap(namespace)],
                 cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                 start_new_session=True, pass_fds=keep_fds)
             if role in NICE:
@@ -269,21 +276,23 @@ STOP = _Stop()
 
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
-              grace: float = 3.0, signed: bool = True) -> RunResult:
+              grace: float = 3.0, signed: bool = True, namespace: str = '/') -> RunResult:
     """Run the node graph once; raises :class:`RunFailed` naming the node that failed."""
+    namespace = c.check_namespace(namespace)
     bag = bag.resolve()
     if bag.exists():
         raise CliError(f'bag {bag} exists already; choose another --bag')
     bag.parent.mkdir(parents=True, exist_ok=True)
     extra = {'scenario': scenario.name, 'seed': str(scenario.plant.seed), 'mode': mode,
              'controller': scenario.controller.kind, 'estimator': scenario.estimator.kind,
-             'duration_s': repr(duration), 'parameters': json.dumps(scenario.node_parameters, sort_keys=True)}
+             'duration_s': repr(duration), 'parameters': json.dumps(scenario.node_parameters, sort_keys=True),
+             'namespace': namespace}
     extra['parameter_digest'] = hashlib.sha256(extra['parameters'].encode()).hexdigest()[:16]
-    domain = Domain(domain_id)
+    domain = Domain(domain_id, namespace)
     work = Path(tempfile.mkdtemp(prefix='tsm-run-'))
     params_file = work / 'params.yaml'
     params_file.write_text(yaml.dump(node_parameters(
-        scenario, mode=mode, duration=duration, bag=bag, extra=extra), Dumper=_NoAliases,
+        scenario, mode=mode, duration=duration, bag=bag, extra=extra, namespace=namespace), Dumper=_NoAliases,
         sort_keys=False))
     STOP.stopping = True      # a signal while the processes start is acted on once they have
     env = child_env(domain.id, work / 'ros-logs')
@@ -292,7 +301,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     env.pop(trust.KEY_ENV, None)
     if signed:
         env[trust.KEY_ENV] = os.environ.get(trust.KEY_ENV) or trust.new_key()
-    graph = Graph(params_file, work, env, keep_fds=(domain.fd,))
+    graph = Graph(params_file, work, env, keep_fds=(domain.fd,), namespace=namespace)
     bar = None
     t_start = time.monotonic()
     failed: NodeProcess | None = None
@@ -421,6 +430,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--params', type=Path, help='ROS 2 parameter file overriding any node parameter')
     p.add_argument('--bag', type=Path, help='bag directory (default: bags/<scenario>-s<seed>-<time>)')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
+    p.add_argument('--namespace', default='/', help='ROS 2 namespace of the graph (default /): two graphs '
+                   'in two namespaces can share a domain')
     p.add_argument('--json', action='store_true', help='print one JSON object per run')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     p.add_argument('--unsigned', action='store_true',
@@ -443,6 +454,10 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
         raise CliError(f'--seed must be between 0 and {SEED_MAX} (got {args.seed})')
     if args.domain_id is not None and not 0 <= args.domain_id <= DOMAIN_ID_MAX:
         raise CliError(f'--domain-id must be between 0 and {DOMAIN_ID_MAX} (got {args.domain_id})')
+    try:
+        args.namespace = c.check_namespace(args.namespace)
+    except ValueError as exc:
+        raise CliError(f'--namespace: {exc}') from None
     if not math.isfinite(args.grace) or args.grace < 0:
         raise CliError(f'--grace must be a finite number of seconds >= 0 (got {args.grace})')
     try:
@@ -498,7 +513,7 @@ def main(argv: list[str] | None = None) -> int:
             scenario = base.with_seed(first + trial)
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
-                               grace=args.grace, signed=not args.unsigned)
+                               grace=args.grace, signed=not args.unsigned, namespace=args.namespace)
             print_result(result, scenario, as_json=args.json)
         return 0
     except (CliError, ScenarioError, ParameterError, BagError) as exc:

@@ -56,6 +56,7 @@ class RecorderNode(TsmNode):
         if not isinstance(custom, dict):
             raise ParameterError('parameter metadata is invalid: must be a JSON object')
         self.key = run_key()
+        custom.setdefault('namespace', self.get_namespace())
         self.writer = BagWriter(path, custom={
             str(k): v if isinstance(v, str) else json.dumps(v) for k, v in custom.items()})
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -69,14 +70,16 @@ class RecorderNode(TsmNode):
                                 and (self.params.expect_clock or t != c.CLOCK)]
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
-        self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.RECORDER_PROGRESS, qos)
+        self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), qos)
         self.gate.publishers[c.RECORDER_PROGRESS] = self.progress_pub
         for topic in c.ALL_TOPICS:
             if topic.name not in topics:
                 continue
-            conn = self.writer.add_connection(topic.name, topic.type, typestore=typestore)
+            # Recorded where the graph has it (the node's namespace), as rosbag2 would.
+            conn = self.writer.add_connection(c.resolved(topic.name, self.get_namespace()), topic.type,
+                                              typestore=typestore)
             self.counts[topic.name] = 0
-            sub = self.create_subscription(c.message_class(topic.type), topic.name,
+            sub = self.create_subscription(c.message_class(topic.type), c.endpoint(topic.name),
                                            self._writer_for(topic.name, conn), qos, raw=True)
             self.gate.subscriptions[topic.name] = sub
         self.closed = False

@@ -114,8 +114,23 @@ def _parse_yaml(text: str, path: Path) -> dict[str, Any]:
                                 f'(a node section holds only {SECTION_KEY})')
         if not isinstance(section, dict) or not isinstance(section.get(SECTION_KEY), (dict, type(None))):
             raise ScenarioError(f'{path}: section {node!r} must hold a {SECTION_KEY} mapping')
-        out[str(node).lstrip('/')] = section.get(SECTION_KEY) or {}
+        name = _node_key(str(node))
+        if name in out and name != WILDCARD:
+            raise ScenarioError(f'{path}: two sections for node {name!r} ({node!r} and an earlier one)')
+        out[name] = section.get(SECTION_KEY) or {}
     return out
+
+
+WILDCARD = '/**'
+
+
+def _node_key(key: str) -> str:
+    """The node a parameter-file section is for, matched as rcl does: ``tsm_plant``,
+    ``/tsm_plant``, ``/**/tsm_plant`` and ``/ns/tsm_plant`` are the node ``tsm_plant``
+    (a graph runs under one namespace); ``/**`` is every node."""
+    if key in ('/**', '**'):
+        return WILDCARD
+    return key.rstrip('/').rsplit('/', 1)[-1]
 
 
 def merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
@@ -130,22 +145,25 @@ def merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any
 
 
 def load(name_or_path: str, *, overrides: Path | None = None,
-         values: Mapping[str, Mapping[str, Any]] | None = None) -> Scenario:
+         values: Mapping[str, Mapping[str, Any]] | None = None, text: str | None = None) -> Scenario:
     """Load a scenario by name (``experiment``) or by file path, with an optional override
     file and then optional override ``values`` ({node: {parameter: value}}, checked alike)."""
     path = Path(name_or_path)
-    if not path.suffix or name_or_path in available():
+    if text is not None:       # a scenario file's content, read elsewhere (a sweep's worker)
+        sections = _spread_wildcard(copy.deepcopy(_parse_yaml(text, path)), path)
+    elif not path.suffix or name_or_path in available():
         path = scenario_dir() / f'{name_or_path}.yaml'
         if not path.is_file():
             raise ScenarioError(
                 f"unknown scenario {name_or_path!r}: choose one of {', '.join(available())}")
     elif not path.is_file():
         raise ScenarioError(f'scenario file {path} does not exist')
-    sections = _read_yaml(path)
+    if text is None:
+        sections = _spread_wildcard(_read_yaml(path), path)
     if overrides is not None:
         if not overrides.is_file():
             raise ScenarioError(f'parameter file {overrides} does not exist')
-        sections = merge(sections, _read_yaml(overrides))
+        sections = merge(sections, _spread_wildcard(_read_yaml(overrides), overrides))
     if values:
         sections = merge(sections, values)
     unknown = sorted(set(sections) - set(NODES) - {'tsm_sim'})
@@ -162,6 +180,29 @@ def load(name_or_path: str, *, overrides: Path | None = None,
                         node_parameters={n: sections.get(n, {}) for n in NODES})
     _check_rig(scenario)
     return scenario
+
+
+def _known(node: str) -> set[str]:
+    names = {n for n, _ in iter_specs(NODES[node])} | COMMON
+    for cls, prefix in NODE_EXTRAS[node]:
+        names |= {prefix + n for n, _ in iter_specs(cls)}
+    return names
+
+
+def _spread_wildcard(sections: dict[str, Any], path: Path) -> dict[str, Any]:
+    """A ``/**`` section's values go to every node that has the parameter (under the
+    node's own section, which wins); one that no node has is refused."""
+    wild = sections.pop(WILDCARD, None)
+    if not wild:
+        return sections
+    out = dict(sections)
+    for key, value in flatten(wild).items():
+        nodes = [n for n in NODES if key in _known(n)]
+        if not nodes:
+            raise ScenarioError(f"{path.name}: {WILDCARD}: parameter {key} is no node's")
+        for n in nodes:
+            out[n] = merge({key: value}, flatten(out.get(n, {})))
+    return out
 
 
 def _core_part(node: str, section: dict) -> dict:

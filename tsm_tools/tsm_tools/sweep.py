@@ -16,18 +16,24 @@ started on 127.0.0.1, one single-threaded worker process per core.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import re
 import signal
 import sys
 import time
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from tsm_msgs_py.params import ParameterError
 from tsm_tools.cli import CliError, run
+from tsm_tools.scenarios import ScenarioError
 from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, Trial, read
 
 PROG = 'tsm-sweep'
-SPEC_FILE = 'sweep.yaml'
+# Beside the parts; a leading '_' keeps them out of a Parquet dataset reader's way.
+SPEC_FILE = '_sweep.yaml'
+RESOLVED_FILE = '_resolved.json'
 STATUS = ('ok', 'unstable', 'non-finite command', 'fault')
 
 
@@ -42,7 +48,7 @@ def run_batch(job: Job, trials: Sequence[Trial]) -> dict[str, Any]:
         try:
             scenarios.append(spec.scenario_for(t))
             rows.append(row)
-        except Exception as exc:       # a combination the specs refuse: a row, not a crash
+        except (ScenarioError, ParameterError) as exc:   # a combination the specs refuse: a row
             rows.append({**row, 'status': 'fault', 'reason': str(exc).splitlines()[0]})
             scenarios.append(None)
     runnable = [s for s in scenarios if s is not None]
@@ -94,41 +100,85 @@ def schema(spec: SweepSpec, rows: list[dict]):
     return pa.schema(fields)
 
 
-def done_batches(out: Path) -> set[int]:
-    return {int(p.stem.split('-')[1]) for p in out.glob('part-*.parquet')}
+PART = re.compile(r'part-(\d{6})\.parquet')
+
+
+def done_batches(out: Path, spec: SweepSpec | None = None) -> set[int]:
+    """Batches with a part file; with ``spec``, each checked: a part of this sweep, whole,
+    holding its batch's trials (a damaged one is set aside as ``.part-K.damaged`` and its
+    batch runs again: it holds nothing readable)."""
+    done = set()
+    for p in sorted(out.glob('*.parquet')):
+        m = PART.fullmatch(p.name)
+        if m is None:
+            raise CliError(f'{out}: {p.name} is not a part of a sweep (part-NNNNNN.parquet); move it out')
+        i = int(m.group(1))
+        if spec is not None:
+            batches = spec.batches()
+            if i >= len(batches):
+                raise CliError(f'{out}: {p.name} is past the sweep\'s {len(batches)} batches; move it out')
+            trials = _part_trials(p)
+            if trials is None:
+                aside = p.with_name(f'.{p.stem}.damaged')
+                os.replace(p, aside)
+                print(f'{PROG}: {p.name} is damaged (not readable Parquet): moved to {aside.name}, '
+                      f'its batch runs again', file=sys.stderr)
+                continue
+            if trials != [t.trial for t in batches[i]]:
+                raise CliError(f'{out}: {p.name} holds trials {trials[:3]}..., not batch {i}\'s; move it out')
+        done.add(i)
+    return done
+
+
+def _part_trials(path: Path) -> list[int] | None:
+    import pyarrow.parquet as pq
+    try:
+        return pq.read_table(path, columns=['trial']).column('trial').to_pylist()
+    except Exception:        # pyarrow raises several kinds for a damaged file
+        return None
 
 
 def read_results(out: Path):
     """Every finished row of a results directory as one pyarrow Table, sorted by trial."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    parts = sorted(out.glob('part-*.parquet'))
+    parts = [p for p in sorted(out.glob('*.parquet')) if PART.fullmatch(p.name)]
     if not parts:
-        raise CliError(f'{out}: no results (no part-*.parquet files)')
+        raise CliError(f'{out}: no results (no part-NNNNNN.parquet files)')
     try:
         table = pa.concat_tables([pq.read_table(p) for p in parts])
     except (pa.ArrowInvalid, OSError) as exc:
-        raise CliError(f'{out}: unreadable results ({str(exc).splitlines()[0]})') from None
+        raise CliError(f'{out}: unreadable results ({str(exc).splitlines()[0]}); '
+                       f'tsm-sweep SPEC --out {out} --resume sets damaged parts aside and reruns them') from None
+    trials = table.column('trial').to_pylist()
+    if len(set(trials)) != len(trials):
+        raise CliError(f'{out}: a trial appears in two part files (a part copied in?)')
     return table.sort_by('trial')
 
 
 def prepare(out: Path, spec: SweepSpec, resume: bool, *, create: bool = True) -> set[int]:
     """Check (and with ``create`` make) RESULTS for this spec; the batches already done."""
-    stored = out / SPEC_FILE
+    stored, resolved = out / SPEC_FILE, out / RESOLVED_FILE
     if resume:
         if not stored.is_file():
             raise CliError(f'--resume: {out} holds no sweep ({SPEC_FILE} missing)')
         if stored.read_text() != spec.text:
             raise CliError(f'--resume: {out} was made by another spec (its {SPEC_FILE} differs)')
-        return done_batches(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        if resolved.is_file() and json.loads(resolved.read_text()) != spec.resolved():
+            raise CliError(f'--resume: a file the spec names (its scenario or a controller\'s params file) '
+                           f'has changed since {out} was begun; start a new sweep')
+        return done_batches(out, spec) if create else done_batches(out)
+    if out.exists() and not out.is_dir():
+        raise CliError(f'--out {out} is a file, not a directory')
+    if out.exists() and any(out.iterdir()):
         raise CliError(f'--out {out} exists and is not empty: use --resume, or another directory')
     if create:
         try:
             out.mkdir(parents=True, exist_ok=True)
-            tmp = stored.with_name(f'.{SPEC_FILE}.tmp')
-            tmp.write_text(spec.text)
-            os.replace(tmp, stored)
+            for path, text in ((stored, spec.text), (resolved, json.dumps(spec.resolved(), indent=1))):
+                tmp = path.with_name(f'.{path.name}.tmp')
+                tmp.write_text(text)
+                os.replace(tmp, path)
         except OSError as exc:
             raise CliError(f'--out {out}: {exc.strerror or exc}') from None
     return set()
@@ -142,10 +192,9 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
     from distributed import Client
     logging.getLogger('distributed').setLevel(logging.ERROR)
     if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=timeout)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise CliError(f'--scheduler {scheduler}: cannot reach it ({str(exc).splitlines()[0]})') from None
+        if workers is not None:
+            raise CliError('--workers is for the local cluster; with --scheduler the cluster has its own')
+        client = _client_within(scheduler, timeout)
         try:
             client.wait_for_workers(1, timeout=timeout)
         except TimeoutError:
@@ -163,6 +212,29 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
     return Client(cluster), cluster
 
 
+def _client_within(address: str, timeout: float):
+    """Client(address), given up after ``timeout`` + 5 s whatever answers there (a server
+    that is not a Dask scheduler can hold the handshake open for good)."""
+    import threading
+    from distributed import Client
+    box: dict = {}
+
+    def attempt() -> None:
+        try:
+            box['client'] = Client(address, timeout=timeout)
+        except BaseException as exc:       # reported below, in one line
+            box['error'] = exc
+
+    t = threading.Thread(target=attempt, daemon=True)
+    t.start()
+    t.join(timeout + 5.0)
+    if 'client' in box:
+        return box['client']
+    exc = box.get('error')
+    why = 'no answer' if exc is None else f'{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ""}'
+    raise CliError(f'--scheduler {address}: cannot reach a Dask scheduler there ({why})')
+
+
 def _local(n: int):
     import logging
     from distributed import LocalCluster
@@ -175,7 +247,7 @@ def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True) -> dic
     """Run every batch without a file; write each as it finishes. Returns timings."""
     from distributed import as_completed
     batches = spec.batches()
-    done = done_batches(out)
+    done = done_batches(out, spec)
     todo = [(i, b) for i, b in enumerate(batches) if i not in done]
     total = len(spec)
     finished = sum(len(batches[i]) for i in done if i < len(batches))
@@ -250,6 +322,9 @@ def _run(args: argparse.Namespace) -> int:
     spec = read(Path(args.spec))
     out = Path(args.out)
     done = prepare(out, spec, args.resume, create=False)
+    if args.plot:
+        from tsm_tools.sweep_report import check_plot_dir
+        check_plot_dir(Path(args.plot), out.name)
     n_batches = len(spec.batches())
     print(f'{PROG}: {len(spec)} trials ({len(spec.controllers)} controllers x {len(spec.points)} points x '
           f'{len(spec.seeds)} seeds) in {n_batches} batches -> {out}'

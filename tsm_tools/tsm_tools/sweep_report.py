@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -40,43 +41,52 @@ def _cells(values: np.ndarray, grid: tuple, log: bool, bins: int) -> tuple[np.nd
     return idx, [f'{v:.4g}' for v in centres], centres
 
 
-def report(results: Path, *, x: str | None = None, y: str | None = None, metric: str = 'mse_encoder',
+def report(results: Path, *, x: str | None = None, y: str | None = None, metric: str | None = None,
            fail_above: float = FAIL_ABOVE, bins: int = 8) -> dict:
     from tsm_tools.sweep import SPEC_FILE, read_results
     try:
         f = results / SPEC_FILE
         if not f.is_file():
             raise SpecError(f'{SPEC_FILE} missing: not a tsm-sweep results directory')
-        spec = parse(f.read_text(), source=str(f), base_dir=None)
+        spec = parse(f.read_text(), source=str(f), base_dir=None, check=False)
     except SpecError as exc:
         raise CliError(f'{results}: {exc}') from None
+    bases = _bases(results)
     table = read_results(results)
     cols = {n: np.asarray(table.column(n).to_pylist(), dtype=object) for n in table.column_names}
     axes = {a.name: a for a in spec.axes}
-    numeric = [a for a in spec.axes if all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                           for v in (a.values or (0.0,)))]
-    names = [a.name for a in numeric]
-    x = x or (names[0] if names else None)
-    y = y or (names[1] if len(names) > 1 else None)
+    names = [a.name for a in spec.axes if all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                               for v in (a.values or (0.0,)))]
     for flag, name in (('--x', x), ('--y', y)):
-        if name is None:
-            raise CliError(f'{flag}: the sweep needs two numeric axes for a map (it has {names})')
-        if name not in axes:
-            raise CliError(f'{flag}: {name!r} is not an axis of the sweep (axes: {", ".join(axes)})')
-        if name not in names:
-            raise CliError(f'{flag}: {name!r} is not a numeric axis (numeric axes: {", ".join(names)})')
-    if x == y:
+        if name is not None and name not in axes:
+            raise CliError(f'{flag}: {name!r} is not an axis of the sweep (axes: {", ".join(axes) or "none"})')
+        if name is not None and name not in names:
+            raise CliError(f'{flag}: {name!r} is not a numeric axis (numeric axes: {", ".join(names) or "none"})')
+    if x is not None and x == y:
         raise CliError('--x and --y name the same axis')
-    if metric not in cols:
-        raise CliError(f'--metric: {metric!r} is not in the results ({", ".join(spec.metrics)})')
+    x = x or next((n for n in names if n != y), None)
+    y = y or next((n for n in names if n != x), None)
+    metric = metric or ('mse_encoder' if 'mse_encoder' in spec.metrics else spec.metrics[0])
+    if metric not in spec.metrics:
+        raise CliError(f'--metric: {metric!r} is not a metric of the sweep ({", ".join(spec.metrics)})')
     m = np.array([math.nan if v is None else float(v) for v in cols[metric]])
     failed = (cols['status'] != 'ok') | ~np.isfinite(m) | (m > fail_above)
+    out = {'results': str(results), 'metric': metric, 'fail_above': fail_above, 'x': x, 'y': y,
+           'rows': int(len(m)), 'controllers': {}}
+    for c in spec.controllers:
+        mine = cols['controller'] == c
+        ok = mine & ~failed
+        out['controllers'][c] = {
+            'trials': int(mine.sum()), 'failed': int((mine & failed).sum()),
+            'p50': float(np.percentile(m[ok], 50)) if ok.any() else math.inf,
+            'p95': float(np.percentile(m[ok], 95)) if ok.any() else math.inf,
+            'max': float(np.max(m[ok])) if ok.any() else math.inf}
+    if x is None or y is None:         # fewer than two numeric axes: the summary only
+        return out
     xi, xl, xc = _cells(cols[x].astype(float), axes[x].values, axes[x].log, bins)
     yi, yl, yc = _cells(cols[y].astype(float), axes[y].values, axes[y].log, bins)
-    out = {'results': str(results), 'metric': metric, 'fail_above': fail_above, 'x': x, 'y': y,
-           'x_label': _label(axes[x]), 'y_label': _label(axes[y]),
-           'x_cells': xl, 'y_cells': yl, 'x_centres': xc.tolist(), 'y_centres': yc.tolist(),
-           'rows': int(len(m)), 'controllers': {}}
+    out.update({'x_label': _label(axes[x], bases), 'y_label': _label(axes[y], bases),
+                'x_cells': xl, 'y_cells': yl, 'x_centres': xc.tolist(), 'y_centres': yc.tolist()})
     for c in spec.controllers:
         mine = cols['controller'] == c
         worst = np.full((len(yl), len(xl)), math.nan)
@@ -89,25 +99,59 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
                     fail[j, i] = failed[sel].mean()
                     vals = np.where(failed[sel], math.inf, m[sel])
                     worst[j, i] = np.max(vals)
-                    median[j, i] = np.median(vals)
-        ok = mine & ~failed
-        out['controllers'][c] = {
-            'trials': int(mine.sum()), 'failed': int((mine & failed).sum()),
-            'p50': float(np.percentile(m[ok], 50)) if ok.any() else math.inf,
-            'p95': float(np.percentile(m[ok], 95)) if ok.any() else math.inf,
-            'max': float(np.max(m[ok])) if ok.any() else math.inf,
-            'worst': worst.tolist(), 'median': median.tolist(), 'failed_share': fail.tolist()}
+                    # the middle trial of the cell (a failing one counts as +inf)
+                    median[j, i] = np.percentile(vals, 50, method='inverted_cdf')
+        out['controllers'][c].update({'worst': worst.tolist(), 'median': median.tolist(),
+                                      'failed_share': fail.tolist()})
     worst_all = np.array([out['controllers'][c]['worst'] for c in spec.controllers])
-    best = np.argmin(np.where(np.isnan(worst_all), math.inf, worst_all), axis=0)
-    out['winner'] = [[list(spec.controllers)[k] if np.isfinite(np.nanmin(worst_all[:, j, i])) else None
-                      for i, k in enumerate(row)] for j, row in enumerate(best)]
+    filled = np.where(np.isnan(worst_all), math.inf, worst_all)
+    best = np.argmin(filled, axis=0)
+    names_c = list(spec.controllers)
+    out['winner'] = [[names_c[k] if np.isfinite(filled[k, j, i]) else None for i, k in enumerate(row)]
+                     for j, row in enumerate(best)]
     return out
 
 
-def _label(a) -> str:
+def _bases(results: Path) -> dict[str, float]:
+    from tsm_tools.sweep import RESOLVED_FILE
+    try:
+        return json.loads((results / RESOLVED_FILE).read_text()).get('bases', {})
+    except (OSError, ValueError, AttributeError):
+        return {}
+
+
+def check_plot_dir(out: Path, stem: str) -> None:
+    """Refuse, before anything runs, a figure that could not be written."""
+    target = out / f'{stem}.png'
+    if out.exists() and not out.is_dir():
+        raise CliError(f'--plot {out}: a file, not a directory')
+    if target.is_dir():
+        raise CliError(f'--plot {out}: {target.name} there is a directory')
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK):
+        raise CliError(f'--plot {out}: {parent} is not writable')
+
+
+def jsonable(v):
+    """JSON has no inf or NaN: a failing cell (+inf) and an empty one (NaN) are null
+    (``failed_share`` says which)."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    return v
+
+
+def _label(a, bases: dict[str, float]) -> str:
     """The axis as a reader needs it: a factor axis says of what."""
     name = a.name.split('.', 1)[1]
-    return f'{name} (x {a.base:.4g})' if a.factor else name
+    if not a.factor:
+        return name
+    return f'{name} (x {bases[a.name]:.4g})' if a.name in bases else f'{name} (factor)'
 
 
 def _fmt(v: float) -> str:
@@ -120,6 +164,8 @@ def lines(r: dict) -> list[str]:
            f"{'controller':<20} {'trials':>7} {'failed':>7} {'p50':>9} {'p95':>9} {'max':>9}"]
     for c, d in r['controllers'].items():
         out.append(f"{c:<20} {d['trials']:7d} {d['failed']:7d} {d['p50']:9.2e} {d['p95']:9.2e} {d['max']:9.2e}")
+    if 'x_cells' not in r:
+        return out + ['(no map: the sweep has fewer than two numeric axes)']
     corner = r['y_label'] + ' / ' + r['x_label']
     out.append(f'cells: {corner}')
     head = f'{"":>22}' + ''.join(f'{v:>9}' for v in r['x_cells'])
@@ -139,10 +185,13 @@ def plot(r: dict, out: Path, stem: str) -> Path:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
+    if 'x_cells' not in r:
+        raise CliError('--plot: the sweep has fewer than two numeric axes, no map to draw')
     names = list(r['controllers'])
     fig, axs = plt.subplots(1, len(names) + 1, figsize=(4.2 * (len(names) + 1), 3.8), constrained_layout=True)
     finite = [v for d in r['controllers'].values() for row in d['worst'] for v in row if np.isfinite(v)]
-    norm = LogNorm(min(finite), max(finite)) if finite else None
+    positive = [v for v in finite if v > 0]
+    norm = LogNorm(min(positive), max(positive)) if positive and min(positive) < max(positive) else None
     ext = (-0.5, len(r['x_cells']) - 0.5, -0.5, len(r['y_cells']) - 0.5)
     for ax, c in zip(axs, names):
         w = np.array(r['controllers'][c]['worst'], dtype=float)
@@ -150,7 +199,9 @@ def plot(r: dict, out: Path, stem: str) -> Path:
                        extent=ext, aspect='auto')
         bad = ~np.isfinite(w) & ~np.isnan(w)
         jj, ii = np.nonzero(bad)
-        ax.scatter(ii, jj, marker='x', color='red', s=40, label='fails (unstable or above limit)')
+        ax.scatter(ii, jj, marker='x', color='red', s=40, label='fails (not ok, or above --fail-above)')
+        if len(ii):
+            ax.legend(fontsize=7, loc='upper right')
         ax.set_title(f'{c}: worst-case {r["metric"]}', fontsize=9)
         _ticks(ax, r)
     fig.colorbar(im, ax=axs[:len(names)], label=f'worst-case {r["metric"]} [rad²]', shrink=0.9)
@@ -163,10 +214,15 @@ def plot(r: dict, out: Path, stem: str) -> Path:
     ax.legend(fontsize=7, loc='upper right')
     ax.set_title('lowest worst case', fontsize=9)
     _ticks(ax, r)
-    out.mkdir(parents=True, exist_ok=True)
+    check_plot_dir(out, stem)
     path = out / f'{stem}.png'
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=110)
+    except OSError as exc:
+        raise CliError(f'--plot {out}: {exc.strerror or exc}') from None
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -182,8 +238,8 @@ def _positive(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f'{text} must be a finite number > 0')
+    if not v > 0:       # inf: no limit, only trials that are not ok fail
+        raise argparse.ArgumentTypeError(f'{text} must be a number > 0 (inf for no limit)')
     return v
 
 
@@ -192,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('results', help='results directory of tsm-sweep')
     p.add_argument('--x', help='axis across (default: the first numeric axis)')
     p.add_argument('--y', help='axis up (default: the second)')
-    p.add_argument('--metric', default='mse_encoder')
+    p.add_argument('--metric', help='a metric of the sweep (default mse_encoder, if recorded)')
     p.add_argument('--fail-above', type=_positive, default=FAIL_ABOVE,
                    help=f'a trial whose metric exceeds this fails (default {FAIL_ABOVE:g})')
     p.add_argument('--bins', type=int, default=8, help='cells per sampled axis (default 8)')
@@ -201,14 +257,14 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     def body() -> int:
-        if args.bins < 1:
-            raise CliError('--bins must be >= 1')
+        if not 1 <= args.bins <= 200:
+            raise CliError(f'--bins must be between 1 and 200 (got {args.bins})')
         results = Path(args.results)
         if not results.is_dir():
             raise CliError(f'{results}: no such results directory')
         r = report(results, x=args.x, y=args.y, metric=args.metric, fail_above=args.fail_above, bins=args.bins)
         if args.json:
-            print(json.dumps(r, default=lambda v: None))
+            print(json.dumps(jsonable(r), allow_nan=False))
         else:
             print('\n'.join(lines(r)))
         if args.plot:

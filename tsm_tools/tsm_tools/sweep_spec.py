@@ -22,6 +22,7 @@ numbered in a fixed order (controller, then point, then seed), so a sweep can re
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass
@@ -32,13 +33,20 @@ import numpy as np
 import yaml
 
 from tsm_msgs_py.params import flatten
-from tsm_tools.scenarios import NODES, Scenario, ScenarioError, _read_yaml, load
+from tsm_tools.scenarios import NODES, Scenario, ScenarioError, _read_yaml, available, load, scenario_dir
 
 METRICS = ('mse_encoder', 'mse_truth', 'max_abs_error_encoder', 'max_abs_error_truth', 'rms_torque',
            'saturated_controller', 'saturated_plant', 'samples')
 METHODS = ('random', 'lhs', 'sobol')
 SECTIONS = tuple(NODES) + ('tsm_sim',)
 KEYS = {'scenario', 'duration', 'controllers', 'axes', 'sampling', 'seeds', 'metrics', 'batch'}
+MAX_TRIALS = 10**7       # a bigger sweep is several sweeps (results, memory)
+MAX_NUM = 10**5          # points of one grid axis
+SEED_MAX = 2**31 - 1     # the plant's seed range
+# Parameters an axis cannot vary: they would be overridden, or change nothing simulated.
+NO_AXIS = {'tsm_plant.seed': 'the seed of each trial comes from seeds:, not an axis',
+           'tsm_sim.description': 'changes nothing simulated', 'tsm_sim.paper_mse': 'changes nothing simulated',
+           **{f'{n}.{p}': 'changes nothing simulated' for n in NODES for p in ('use_sim_time', 'peers')}}
 
 
 class SpecError(ValueError):
@@ -78,6 +86,7 @@ class Trial:
 @dataclass(frozen=True)
 class SweepSpec:
     scenario: str
+    scenario_text: str | None              # a scenario file's content (None: a shipped name)
     duration: float | None
     controllers: Mapping[str, Mapping[str, Any]]
     axes: tuple[Axis, ...]
@@ -109,12 +118,23 @@ class SweepSpec:
 
     def job(self) -> 'Job':
         """What a worker needs to run trials (small, whatever the number of points)."""
-        return Job(self.scenario, self.duration, dict(self.controllers), self.axes, self.metrics)
+        return Job(self.scenario, self.scenario_text, self.duration, dict(self.controllers), self.axes,
+                   self.metrics)
+
+    def resolved(self) -> dict[str, Any]:
+        """What the trials run with beyond the spec's text (files it names, base values):
+        a resumed sweep must find them unchanged."""
+        text = self.scenario_text if self.scenario_text is not None else \
+            (scenario_dir() / f'{self.scenario}.yaml').read_text()
+        return {'scenario': hashlib.sha256(text.encode()).hexdigest()[:16],
+                'controllers': {k: {p: repr(v) for p, v in sorted(c.items())} for k, c in self.controllers.items()},
+                'bases': {a.name: a.base for a in self.axes if a.factor}}
 
 
 @dataclass(frozen=True)
 class Job:
     scenario: str
+    scenario_text: str | None
     duration: float | None
     controllers: Mapping[str, Mapping[str, Any]]
     axes: tuple[Axis, ...]
@@ -122,7 +142,7 @@ class Job:
 
     def scenario_for(self, trial: Trial) -> Scenario:
         """The trial's scenario: base, controller values, axis values, seed."""
-        return load(self.scenario, values=self.values_for(trial)).with_seed(trial.seed)
+        return load(self.scenario, values=self.values_for(trial), text=self.scenario_text).with_seed(trial.seed)
 
     def values_for(self, trial: Trial) -> dict[str, dict[str, Any]]:
         values: dict[str, dict[str, Any]] = {'tsm_controller': dict(self.controllers[trial.controller])}
@@ -139,9 +159,15 @@ def _number(key: str, v: Any) -> float:
     return float(v)
 
 
-def _int(key: str, v: Any, low: int = 0) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v < low:
-        raise SpecError(f'{key}: {v!r} is not an integer >= {low}')
+def _int(key: str, v: Any, low: int = 0, high: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < low or (high is not None and v > high):
+        raise SpecError(f'{key}: {v!r} is not an integer >= {low}' + (f' and <= {high}' if high is not None else ''))
+    return v
+
+
+def _bool(key: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise SpecError(f'{key}: {v!r} is not true or false')
     return v
 
 
@@ -149,6 +175,17 @@ def _mapping(key: str, v: Any) -> Mapping:
     if not isinstance(v, Mapping):
         raise SpecError(f'{key}: must be a mapping, got {type(v).__name__}')
     return v
+
+
+def _scalar(key: str, v: Any) -> Any:
+    if isinstance(v, str) or isinstance(v, bool):
+        return v
+    return _number(key, v) if isinstance(v, float) else _int(key, v, low=-2**63) if isinstance(v, int) \
+        else _fail(f'{key}: {v!r} is not a number, a string or true/false')
+
+
+def _fail(message: str):
+    raise SpecError(message)
 
 
 def _base_value(s: Scenario, name: str) -> Any:
@@ -164,32 +201,39 @@ def _axis(name: str, raw: Any, sampled: bool) -> Axis:
     key = f'axes.{name}'
     if not isinstance(name, str) or '.' not in name or name.split('.', 1)[0] not in SECTIONS:
         raise SpecError(f'{key}: an axis is named node.parameter with node one of {", ".join(SECTIONS)}')
+    if name in NO_AXIS:
+        raise SpecError(f'{key}: {NO_AXIS[name]}')
     if isinstance(raw, list):
-        if not raw:
-            raise SpecError(f'{key}: empty axis')
-        return Axis(name, tuple(raw))
+        raw = {'values': raw}
     raw = _mapping(key, raw)
     unknown = sorted(set(raw) - {'start', 'stop', 'num', 'log', 'factor', 'values'})
     if unknown:
         raise SpecError(f'{key}.{unknown[0]}: unknown key (start, stop, num, log, factor, values)')
-    factor = bool(raw.get('factor', False))
+    factor = _bool(f'{key}.factor', raw.get('factor', False))
     if 'values' in raw:
+        extra = sorted(set(raw) - {'values', 'factor'})
+        if extra:
+            raise SpecError(f'{key}.{extra[0]}: not with values (a list takes only factor)')
         vals = raw['values']
         if not isinstance(vals, list) or not vals:
-            raise SpecError(f'{key}.values: empty axis')
-        return Axis(name, tuple(_number(f'{key}.values', v) if factor else v for v in vals), factor=factor)
+            raise SpecError(f'{key}: empty axis' if isinstance(vals, list) else f'{key}.values: must be a list')
+        vals = [_number(f'{key}.values', v) if factor else _scalar(f'{key}.values', v) for v in vals]
+        if len(set(map(repr, vals))) != len(vals):
+            raise SpecError(f'{key}: a value is listed twice')
+        return Axis(name, tuple(vals), factor=factor)
     for k in ('start', 'stop'):
         if k not in raw:
             raise SpecError(f'{key}: needs values, or start and stop')
-    lo, hi, log = _number(f'{key}.start', raw['start']), _number(f'{key}.stop', raw['stop']), bool(raw.get('log', False))
+    lo, hi = _number(f'{key}.start', raw['start']), _number(f'{key}.stop', raw['stop'])
+    log = _bool(f'{key}.log', raw.get('log', False))
     if log and (lo <= 0 or hi <= 0):
         raise SpecError(f'{key}: a log axis needs start and stop > 0')
     if sampled and 'num' not in raw:
         return Axis(name, (), lo, hi, log, factor)
-    num = _int(f'{key}.num', raw.get('num'), 1)
+    num = _int(f'{key}.num', raw.get('num'), 1, MAX_NUM)
     grid = np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num)
     # 12 digits: a log grid's 2800.0000000000014 is the 2800 the user meant
-    return Axis(name, tuple(float(f'{v:.12g}') for v in grid), lo, hi, log, factor)
+    return Axis(name, tuple(dict.fromkeys(float(f'{v:.12g}') for v in grid)), lo, hi, log, factor)
 
 
 def _sampling(raw: Mapping) -> tuple[str, int, int]:
@@ -199,7 +243,7 @@ def _sampling(raw: Mapping) -> tuple[str, int, int]:
     method = raw.get('method', 'sobol')
     if method not in METHODS:
         raise SpecError(f'sampling.method: {method!r} is not one of {", ".join(METHODS)}')
-    return method, _int('sampling.n', raw.get('n'), 1), _int('sampling.seed', raw.get('seed', 0))
+    return method, _int('sampling.n', raw.get('n'), 1, MAX_TRIALS), _int('sampling.seed', raw.get('seed', 0), 0, 2**32 - 1)
 
 
 def _samples(axes: Sequence[Axis], raw: Mapping) -> np.ndarray:
@@ -208,9 +252,12 @@ def _samples(axes: Sequence[Axis], raw: Mapping) -> np.ndarray:
     if method == 'random':
         u = np.random.default_rng(seed).random((n, d))
     else:
+        import warnings
         from scipy.stats import qmc
         engine = qmc.Sobol(d, scramble=True, seed=seed) if method == 'sobol' else qmc.LatinHypercube(d, seed=seed)
-        u = engine.random(n)
+        with warnings.catch_warnings():     # Sobol with n not a power of 2: documented, not an error
+            warnings.simplefilter('ignore')
+            u = engine.random(n)
     lo = np.array([math.log(a.low) if a.log else a.low for a in axes])
     hi = np.array([math.log(a.high) if a.log else a.high for a in axes])
     x = lo + u * (hi - lo)
@@ -241,81 +288,131 @@ def _controller(key: str, raw: Any, base_dir: Path | None) -> dict[str, Any]:
     return flatten(sections['tsm_controller'])
 
 
-def parse(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.')) -> SweepSpec:
+def _scenario(raw: Any, base_dir: Path | None) -> tuple[str, str | None]:
+    """The base scenario: a shipped name, or a file (relative to the spec) whose text the
+    workers get, so that they need no copy of it."""
+    if not isinstance(raw, str) or not raw:
+        raise SpecError('scenario: missing (the base scenario, e.g. rig-experiment)')
+    if raw in available() or not Path(raw).suffix:
+        return raw, None
+    path = Path(raw)
+    if base_dir is not None and not path.is_absolute():
+        path = base_dir / path
+    try:
+        return str(path), path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f'scenario: cannot read {path} ({getattr(exc, "strerror", None) or exc})') from None
+
+
+def _seeds(raw: Any) -> tuple[int, ...]:
+    if isinstance(raw, Mapping):
+        extra = sorted(set(raw) - {'start', 'count'})
+        if extra:
+            raise SpecError(f'seeds.{extra[0]}: unknown key (start, count)')
+        start = _int('seeds.start', raw.get('start', 0), 0, SEED_MAX)
+        count = _int('seeds.count', raw.get('count'), 1, MAX_TRIALS)
+        if start + count - 1 > SEED_MAX:
+            raise SpecError(f'seeds: start {start} + count {count} runs past the largest seed {SEED_MAX}')
+        return tuple(range(start, start + count))
+    if isinstance(raw, list) and raw:
+        seeds = tuple(_int('seeds', s, 0, SEED_MAX) for s in raw)
+        if len(set(seeds)) != len(seeds):
+            raise SpecError('seeds: repeated seed')
+        return seeds
+    raise SpecError('seeds: a non-empty list, or {start, count}')
+
+
+def _metrics(raw: Any) -> tuple[str, ...]:
+    if not isinstance(raw, list) or not raw:
+        raise SpecError(f'metrics: a non-empty list of {", ".join(METRICS)}')
+    for m in raw:
+        if m not in METRICS:
+            raise SpecError(f'metrics: {m!r} is not one of {", ".join(METRICS)}')
+    if len(set(raw)) != len(raw):
+        raise SpecError('metrics: a metric is listed twice')
+    return tuple(raw)
+
+
+def parse(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.'), check: bool = True) -> SweepSpec:
     """Parse and check a spec: every axis value (or range end) is loaded into the base
-    scenario with the node specs, so a bad name or value fails here, in one line."""
+    scenario with the node specs, so a bad name or value fails here, in one line.
+    ``check=False`` (reading a finished sweep's own copy) builds the trials only."""
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise SpecError(f'{source}: not YAML ({str(exc).splitlines()[0]})') from None
     raw = _mapping(source, raw)
-    unknown = sorted(set(raw) - KEYS)
+    unknown = sorted(str(k) for k in set(raw) - KEYS)
     if unknown:
         raise SpecError(f'{unknown[0]}: unknown key (one of {", ".join(sorted(KEYS))})')
-    if 'scenario' not in raw:
-        raise SpecError('scenario: missing (the base scenario, e.g. rig-experiment)')
-    scenario = str(raw['scenario'])
+    scenario, scenario_text = _scenario(raw.get('scenario'), base_dir)
     try:
-        base = load(scenario)
+        base = load(scenario, text=scenario_text) if check else None
     except ScenarioError as exc:
         raise SpecError(f'scenario: {exc}') from None
+    load_here = lambda values: load(scenario, values=values, text=scenario_text)   # noqa: E731
     duration = None if raw.get('duration') is None else _number('duration', raw['duration'])
-    if duration is not None and not duration >= base.plant.period:
+    if duration is not None and base is not None and not duration >= base.plant.period:
         raise SpecError(f'duration: {duration} s is shorter than one control period ({base.plant.period} s)')
-    controllers = _mapping('controllers', raw.get('controllers', {'scenario': {}}))
-    if not controllers:
+    controllers_raw = _mapping('controllers', raw.get('controllers', {'scenario': {}}))
+    if not controllers_raw:
         raise SpecError('controllers: empty')
-    controllers = {str(k): _controller(f'controllers.{k}', v, base_dir) for k, v in controllers.items()}
-    for label, values in controllers.items():
-        try:
-            load(scenario, values={'tsm_controller': values})
-        except ScenarioError as exc:
-            raise SpecError(f'controllers.{label}: {exc}') from None
+    if len({str(k) for k in controllers_raw}) != len(controllers_raw):
+        raise SpecError('controllers: two labels read the same (e.g. 1 and "1")')
+    controllers = {str(k): _controller(f'controllers.{k}', v, base_dir if check else None)
+                   for k, v in controllers_raw.items()}
     sampling = raw.get('sampling')
-    axes_raw = _mapping('axes', raw.get('axes', {}))
-    axes = [_axis(n, v, sampling is not None) for n, v in axes_raw.items()]
-    axes = [Axis(a.name, a.values, a.low, a.high, a.log, a.factor, _base(base, a)) if a.factor else a
-            for a in axes]
-    for a in axes:
-        probe = list(a.values) or [a.low, a.high]
-        for v in probe:
+    if sampling is not None:
+        _sampling(_mapping('sampling', sampling))
+    axes_raw = _mapping('axes', raw.get('axes') or {})
+    axes = [_axis(str(n), v, sampling is not None) for n, v in axes_raw.items()]
+    if duration is not None and 'tsm_sim.duration' in axes_raw:
+        raise SpecError('axes.tsm_sim.duration: the spec sets duration, which would win; drop one of them')
+    seeds = _seeds(raw.get('seeds', [0]))
+    metrics = _metrics(raw.get('metrics', list(METRICS)))
+    batch = _int('batch', raw.get('batch', 50), 1, MAX_TRIALS)
+    size = len(controllers) * len(seeds) * math.prod(len(a.values) for a in axes if a.values) * (
+        _sampling(sampling)[1] if sampling is not None and any(not a.values for a in axes) else 1)
+    if size > MAX_TRIALS:
+        raise SpecError(f'the spec makes {size} trials, more than {MAX_TRIALS}: split it into several sweeps')
+    if check:
+        for label, values in controllers.items():
             try:
-                load(scenario, values={a.node: {a.parameter: a.actual(v)}})
+                load_here({'tsm_controller': values})
             except ScenarioError as exc:
-                raise SpecError(f'axes.{a.name}: {exc}') from None
+                raise SpecError(f'controllers.{label}: {exc}') from None
+        axes = [_checked(a, base, load_here) for a in axes]
+        for s in (min(seeds), max(seeds)):
+            try:
+                load_here({'tsm_plant': {'seed': s}})
+            except ScenarioError as exc:
+                raise SpecError(f'seeds: {exc}') from None
     points = _points(axes, None if sampling is None else _mapping('sampling', sampling))
-    seeds_raw = raw.get('seeds', [0])
-    if isinstance(seeds_raw, Mapping):
-        start, count = _int('seeds.start', seeds_raw.get('start', 0)), _int('seeds.count', seeds_raw.get('count'), 1)
-        seeds = tuple(range(start, start + count))
-    elif isinstance(seeds_raw, list) and seeds_raw:
-        seeds = tuple(_int('seeds', s) for s in seeds_raw)
-    else:
-        raise SpecError('seeds: a non-empty list, or {start, count}')
-    if len(set(seeds)) != len(seeds):
-        raise SpecError('seeds: repeated seed')
-    for s in (min(seeds), max(seeds)):
-        try:
-            base.with_seed(s)
-            load(scenario, values={'tsm_plant': {'seed': s}})
-        except ScenarioError as exc:
-            raise SpecError(f'seeds: {exc}') from None
-    metrics = tuple(raw.get('metrics', METRICS))
-    bad = [m for m in metrics if m not in METRICS]
-    if bad or not metrics:
-        raise SpecError(f'metrics: {bad[0] if bad else "empty"!r} is not one of {", ".join(METRICS)}')
-    batch = _int('batch', raw.get('batch', 50), 1)
-    return SweepSpec(scenario, duration, controllers, tuple(axes), points, seeds, metrics, batch, text)
+    return SweepSpec(scenario, scenario_text, duration, controllers, tuple(axes), points, seeds, metrics,
+                     batch, text)
 
 
-def _base(base: Scenario, a: Axis) -> float:
+def _checked(a: Axis, base: Scenario, load_here) -> Axis:
+    """The axis with its base value; its values (a grid's ends) loaded into the scenario."""
     try:
         v = _base_value(base, a.name)
     except AttributeError:
-        raise SpecError(f'axes.{a.name}: unknown parameter') from None
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SpecError(f'axes.{a.name}: unknown parameter {a.name}') from None
+    if isinstance(v, Mapping) or dataclasses.is_dataclass(v):
+        raise SpecError(f'axes.{a.name}: a parameter group, not a parameter (name one of its parameters)')
+    if a.factor and (isinstance(v, bool) or not isinstance(v, (int, float))):
         raise SpecError(f'axes.{a.name}: factor needs a numeric parameter, it is {v!r}')
-    return float(v)
+    if not a.values and isinstance(v, int) and not isinstance(v, bool):
+        raise SpecError(f'axes.{a.name}: an integer parameter cannot be sampled (give a list)')
+    if a.factor:
+        a = dataclasses.replace(a, base=float(v))
+    probe = ([a.values[0], a.values[-1]] if a.low == a.low else list(a.values)) if a.values else [a.low, a.high]
+    for x in probe:
+        try:
+            load_here({a.node: {a.parameter: a.actual(x)}})
+        except ScenarioError as exc:
+            raise SpecError(f'axes.{a.name}: {exc}') from None
+    return a
 
 
 def _points(axes: Sequence[Axis], sampling: Mapping | None) -> tuple[tuple[Any, ...], ...]:
@@ -344,6 +441,19 @@ def _points(axes: Sequence[Axis], sampling: Mapping | None) -> tuple[tuple[Any, 
 
 
 def read(path: Path) -> SweepSpec:
+    return parse(read_text(path), source=str(path), base_dir=path.parent)
+
+
+def read_text(path: Path) -> str:
+    """A spec file's text, or a one-line SpecError."""
+    if path.is_dir():
+        raise SpecError(f'{path}: a directory, not a spec file')
     if not path.is_file():
         raise SpecError(f'{path}: no such file')
-    return parse(path.read_text(), source=str(path), base_dir=path.parent)
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise SpecError(f'{path}: not a text (UTF-8) file') from None
+    except OSError as exc:
+        raise SpecError(f'{path}: cannot read it ({exc.strerror})') from None
+    return text

@@ -29,7 +29,9 @@ finished trials. The best set is written as a ROS 2 parameter file that ``tsm-si
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,11 +41,15 @@ import numpy as np
 import yaml
 
 from tsm_tools.cli import CliError, run
+from tsm_controller.config import KINDS
 from tsm_tools.scenarios import ScenarioError, load
 from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, parse
 
 PROG = 'tsm-tune'
-OBJECTIVES = {'worst': np.max, 'p95': lambda v: np.percentile(v, 95), 'mean': np.mean, 'median': np.median}
+# Percentiles pick one configuration's value ('inverted_cdf'), so a failing one (+inf)
+# among them is a value like any other, never NaN.
+OBJECTIVES = {'worst': np.max, 'p95': lambda v: np.percentile(v, 95, method='inverted_cdf'), 'mean': np.mean,
+              'median': lambda v: np.percentile(v, 50, method='inverted_cdf')}
 KEYS = {'scenario', 'duration', 'controller', 'gains', 'configurations', 'objective', 'max_clipped', 'trials',
         'seed', 'batch'}
 CANDIDATE = 'candidate'
@@ -70,7 +76,7 @@ class TuneSpec:
 
     def job(self, gains: Mapping[str, float]) -> Job:
         c = self.configurations
-        return Job(c.scenario, c.duration, {CANDIDATE: {**self.fixed, **gains}}, c.axes,
+        return Job(c.scenario, c.scenario_text, c.duration, {CANDIDATE: {**self.fixed, **gains}}, c.axes,
                    ('mse_encoder', 'saturated_controller', 'samples'))
 
     def score(self, rows: list[dict]) -> float:
@@ -79,7 +85,8 @@ class TuneSpec:
             bad = (r['status'] != 'ok' or r['mse_encoder'] is None or not math.isfinite(r['mse_encoder'])
                    or r['saturated_controller'] > self.max_clipped * r['samples'])
             vals.append(math.inf if bad else r['mse_encoder'])
-        return float(OBJECTIVES[self.objective](np.array(vals)))
+        value = float(OBJECTIVES[self.objective](np.array(vals)))
+        return math.inf if math.isnan(value) else value
 
 
 def _num(key: str, v: Any) -> float:
@@ -88,7 +95,7 @@ def _num(key: str, v: Any) -> float:
     return float(v)
 
 
-def parse_tune(text: str, *, source: str = 'spec') -> TuneSpec:
+def parse_tune(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.')) -> TuneSpec:
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -112,10 +119,12 @@ def parse_tune(text: str, *, source: str = 'spec') -> TuneSpec:
     if sweep['scenario'] is None:
         raise SpecError('scenario: missing (the base scenario, e.g. rig-experiment)')
     try:
-        configurations = parse(yaml.safe_dump(sweep, sort_keys=False), source=source)
+        configurations = parse(yaml.safe_dump(sweep, sort_keys=False), source=source, base_dir=base_dir)
     except SpecError as exc:
         msg = str(exc)
         raise SpecError(msg.replace(f'controllers.{CANDIDATE}', 'controller')) from None
+    kind = load(configurations.scenario, values={'tsm_controller': dict(fixed)},
+                text=configurations.scenario_text).controller.kind
     gains_raw = raw.get('gains')
     if not isinstance(gains_raw, Mapping) or not gains_raw:
         raise SpecError('gains: a non-empty mapping of controller parameter -> {low, high[, log]}')
@@ -127,21 +136,37 @@ def parse_tune(text: str, *, source: str = 'spec') -> TuneSpec:
         extra = sorted(set(g) - {'low', 'high', 'log'})
         if extra:
             raise SpecError(f'{key}.{extra[0]}: unknown key (low, high, log)')
-        lo, hi, log = _num(f'{key}.low', g['low']), _num(f'{key}.high', g['high']), bool(g.get('log', False))
+        lo, hi = _num(f'{key}.low', g['low']), _num(f'{key}.high', g['high'])
+        log = g.get('log', False)
+        if not isinstance(log, bool):
+            raise SpecError(f'{key}.log: {log!r} is not true or false')
+        prefix = str(name).split('.', 1)[0]
+        if prefix == 'reference':
+            raise SpecError(f'{key}: the reference is the task, not a gain')
+        if prefix in KINDS and prefix != kind:
+            raise SpecError(f'{key}: a gain of {prefix}, but the controller is {kind}')
+        if prefix not in KINDS:
+            raise SpecError(f'{key}: not a gain of {kind} (name it {kind}.PARAMETER)')
         if not lo < hi:
             raise SpecError(f'{key}: low {lo} must be below high {hi}')
         if log and lo <= 0:
             raise SpecError(f'{key}: a log range needs low > 0')
         for v in (lo, hi):
             try:
-                load(configurations.scenario, values={'tsm_controller': {**fixed, name: v}})
+                s = load(configurations.scenario, values={'tsm_controller': {**fixed, name: v}},
+                         text=configurations.scenario_text)
             except ScenarioError as exc:
                 raise SpecError(f'{key}: {exc}') from None
+        current = getattr(getattr(s.controller, prefix), str(name).split('.', 1)[1])
+        if isinstance(current, bool) or not isinstance(current, float):
+            raise SpecError(f'{key}: {name} is not a real-valued parameter ({type(current).__name__})')
         gains.append(Gain(str(name), lo, hi, log))
     objective = raw.get('objective', 'worst')
     if objective not in OBJECTIVES:
         raise SpecError(f'objective: {objective!r} is not one of {", ".join(OBJECTIVES)}')
     max_clipped = _num('max_clipped', raw.get('max_clipped', 0.01))
+    if not 0 <= max_clipped <= 1:
+        raise SpecError(f'max_clipped: {max_clipped} is not a share between 0 and 1')
     trials, seed = raw.get('trials', 50), raw.get('seed', 0)
     for key, v in (('trials', trials), ('seed', seed)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == 'trials' else 0):
@@ -187,17 +212,42 @@ def _finished(study) -> list:
     return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
 
 
-def tune(spec: TuneSpec, client, *, storage: str, study_name: str, progress: bool = False):
-    """Run (or resume) the study until it holds spec.trials finished trials."""
+SPEC_ATTR = 'tsm_tune_spec'     # the spec a study was made by (study user attribute)
+
+
+def open_study(spec: TuneSpec, *, storage: str, study_name: str, given: bool):
+    """Create the study, or load it if it exists; refuse one made by another spec."""
     import optuna
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    what = '--storage ' + storage if given else f'the study storage {storage}'
     try:
         study = optuna.create_study(study_name=study_name, storage=storage, direction='minimize',
-                                    sampler=optuna.samplers.TPESampler(seed=spec.seed), load_if_exists=True)
+                                    load_if_exists=True)
     except (ValueError, ImportError) as exc:
-        raise CliError(f'--storage {storage}: {str(exc).splitlines()[0]}') from None
-    except Exception as exc:   # sqlalchemy's errors (unreachable database, bad URL)
-        raise CliError(f'--storage {storage}: {type(exc).__name__}: {str(exc).splitlines()[0]}') from None
+        raise CliError(f'{what}: {str(exc).splitlines()[0]}') from None
+    except Exception as exc:   # sqlalchemy's errors (unreachable database, bad URL, not a database)
+        raise CliError(f'{what}: {type(exc).__name__}: {str(exc).splitlines()[0]}') from None
+    made_by = study.user_attrs.get(SPEC_ATTR)
+    if made_by is None:
+        if study.trials:
+            raise CliError(f'study {study_name!r} in {storage} was not made by tsm-tune; choose another --study')
+        study.set_user_attr(SPEC_ATTR, spec.text)
+    elif made_by != spec.text:
+        raise CliError(f'study {study_name!r} in {storage} was made by another spec; '
+                       f'choose another --study (or --storage) for this one')
+    return study
+
+
+def tune(spec: TuneSpec, client, *, storage: str, study_name: str, progress: bool = False,
+         given: bool = True):
+    """Run (or resume) the study until it holds spec.trials finished trials.
+
+    The sampler's seed is the spec's plus the trials the study holds: a fresh study is
+    reproducible, and a resumed one goes on searching instead of proposing its first
+    gain sets again."""
+    import optuna
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
+    study = open_study(spec, storage=storage, study_name=study_name, given=given)
+    study.sampler = optuna.samplers.TPESampler(seed=spec.seed + len(study.trials))
     left = spec.trials - len(_finished(study))
 
     def objective(trial) -> float:
@@ -205,8 +255,22 @@ def tune(spec: TuneSpec, client, *, storage: str, study_name: str, progress: boo
         return evaluate(spec, gains, client)
 
     if left > 0:
-        study.optimize(objective, n_trials=left, show_progress_bar=progress)
+        study.optimize(objective, n_trials=left, show_progress_bar=progress, catch=())
     return study
+
+
+def check_params_path(out: Path, storage: str | None) -> None:
+    """Refuse, before any trial, a params file that could not be written at the end."""
+    if out.is_dir():
+        raise CliError(f'--params {out}: a directory')
+    if out.suffix in ('.db', '.sqlite'):
+        raise CliError(f'--params {out}: the gains are written as YAML; name it .yaml')
+    if not out.parent.is_dir():
+        raise CliError(f'--params {out}: directory {out.parent} does not exist')
+    if not os.access(out.parent, os.W_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise CliError(f'--params {out}: not writable')
+    if storage is not None and storage.rstrip('/') in ('sqlite:', 'sqlite:/', 'sqlite://'):
+        raise CliError(f'--storage {storage}: an in-memory database keeps nothing to resume; name a file')
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -224,34 +288,53 @@ def main(argv: list[str] | None = None) -> int:
 
     def body() -> int:
         from tsm_tools.sweep import connect
+        from tsm_tools.sweep_spec import read_text
         path = Path(args.spec)
-        if not path.is_file():
-            raise CliError(f'{path}: no such file')
-        spec = parse_tune(path.read_text(), source=str(path))
+        spec = parse_tune(read_text(path), source=str(path), base_dir=path.parent)
         if args.trials is not None:
             if args.trials < 1:
                 raise CliError(f'--trials {args.trials}: must be >= 1')
-            spec = TuneSpec(**{**spec.__dict__, 'trials': args.trials})
+            spec = dataclasses.replace(spec, trials=args.trials)
         if args.workers is not None and args.workers < 1:
             raise CliError(f'--workers {args.workers}: must be >= 1')
         out = Path(args.params)
-        if not out.parent.is_dir():
-            raise CliError(f'--params {out}: directory {out.parent} does not exist')
+        check_params_path(out, args.storage)
         storage = args.storage or f'sqlite:///{out.with_suffix(".db").resolve()}'
+        name = args.study or path.stem
         client, cluster = connect(args.scheduler, args.workers)
         try:
-            study = tune(spec, client, storage=storage, study_name=args.study or path.stem,
-                         progress=not args.no_progress)
+            study = tune(spec, client, storage=storage, study_name=name, progress=not args.no_progress,
+                         given=args.storage is not None)
+        except KeyboardInterrupt:
+            import optuna
+            study = optuna.load_study(study_name=name, storage=storage)
+            kept = _write_best(spec, study, out, quiet=True)
+            print(f'{PROG}: error: interrupted after {len(_finished(study))} finished trials'
+                  + (f'; the best so far is in {out}' if kept else '') + '; rerun to resume', file=sys.stderr)
+            return 130
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-        text = params_text(spec, study)
-        out.write_text(text)
-        print(text.rstrip())
+        _write_best(spec, study, out)
         print(f'{PROG}: wrote {out}; study in {storage}', file=sys.stderr)
         return 0
     return run(PROG, body, SpecError)
+
+
+def _write_best(spec: TuneSpec, study, out: Path, *, quiet: bool = False) -> bool:
+    try:
+        text = params_text(spec, study)
+    except CliError:
+        if quiet:
+            return False
+        raise
+    tmp = out.with_name(f'.{out.name}.tmp')
+    tmp.write_text(text)
+    os.replace(tmp, out)
+    if not quiet:
+        print(text.rstrip())
+    return True
 
 
 if __name__ == '__main__':
