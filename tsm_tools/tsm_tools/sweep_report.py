@@ -29,12 +29,13 @@ PROG = 'tsm-sweep report'
 FAIL_ABOVE = 1e-2      # rad²: an RMS error of 0.1 rad, a quarter of the 0.4 rad reference
 
 
-def _cells(values: np.ndarray, grid: tuple, log: bool, bins: int) -> tuple[np.ndarray, list[str], np.ndarray]:
-    """Cell index per row, cell labels, cell centres."""
+def _cells(values: np.ndarray, axis, bins: int) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Cell index per row, cell labels, cell centres (a sampled axis: bins over its range)."""
+    grid, log = axis.values, axis.log
     if grid:
         centres = np.array(sorted(set(grid)), dtype=float)
         return np.searchsorted(centres, values), [f'{v:.4g}' for v in centres], centres
-    lo, hi = float(np.min(values)), float(np.max(values))
+    lo, hi = min(axis.low, axis.high), max(axis.low, axis.high)
     edges = np.geomspace(lo, hi, bins + 1) if log and lo > 0 else np.linspace(lo, hi, bins + 1)
     idx = np.clip(np.searchsorted(edges, values, side='right') - 1, 0, bins - 1)
     centres = np.sqrt(edges[:-1] * edges[1:]) if log and lo > 0 else (edges[:-1] + edges[1:]) / 2
@@ -83,8 +84,8 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
             'max': float(np.max(m[ok])) if ok.any() else math.inf}
     if x is None or y is None:         # fewer than two numeric axes: the summary only
         return out
-    xi, xl, xc = _cells(cols[x].astype(float), axes[x].values, axes[x].log, bins)
-    yi, yl, yc = _cells(cols[y].astype(float), axes[y].values, axes[y].log, bins)
+    xi, xl, xc = _cells(cols[x].astype(float), axes[x], bins)
+    yi, yl, yc = _cells(cols[y].astype(float), axes[y], bins)
     out.update({'x_label': _label(axes[x], bases), 'y_label': _label(axes[y], bases),
                 'x_cells': xl, 'y_cells': yl, 'x_centres': xc.tolist(), 'y_centres': yc.tolist()})
     for c in spec.controllers:
