@@ -47,6 +47,7 @@ class BagReport:
     saturations: int                 # commands the plant clipped to its u_max
     late_commands: int | None
     saturated_controller: int | None = None   # commands the control law clipped (None: not recorded)
+    complete: bool | None = None     # the run ended as planned (None: the bag does not say)
     estimators: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -82,12 +83,26 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         mse_truth=mse(data['y'], data['y_r']), rmse_encoder=float(np.sqrt(np.mean(err_enc ** 2))),
         max_abs_error=float(np.max(np.abs(err_enc))),
         rms_torque=float(np.sqrt(np.mean(cmd.column('effort', 'actuator') ** 2))),
-        saturations=saturations, late_commands=late, saturated_controller=clipped)
+        saturations=saturations, late_commands=late, saturated_controller=clipped,
+        complete=_complete(meta, int(data['t'].size), period))
     if estimators:
         if period <= 0:
             raise BagError(f'{bag}: too few samples to re-estimate')
         report.estimators = compare_estimators(bag, estimators, period=period, scanned=scanned)
     return report
+
+
+def _complete(meta: dict[str, str], samples: int, period: float) -> bool | None:
+    """Whether the recorded run ended as planned: the recorder's word, else (older bags)
+    the samples against the planned duration."""
+    said = meta.get('run_complete')
+    if said in ('true', 'false'):
+        return said == 'true'
+    try:
+        planned = float(meta['duration_s'])
+    except (KeyError, ValueError):
+        return None
+    return period > 0 and samples >= round(planned / period) - 1
 
 
 def reestimate(positions: np.ndarray, kind: str, *, period: float,

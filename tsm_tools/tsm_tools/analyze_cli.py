@@ -73,6 +73,10 @@ def main(argv: list[str] | None = None) -> int:
             if not isinstance(limits, dict):
                 raise CliError(f'limits {args.check} must map scenario names to limits')
         reports = [analyze_bag(b, estimators=kinds) for b in args.bags]
+        for r in reports:
+            if r.complete is False:
+                print(f'{PROG}: {r.bag}: an interrupted run ({r.samples} samples, {r.duration_s:g} s recorded): '
+                      'its figures cover only that part', file=sys.stderr)
         if args.json:
             for r in reports:
                 print(json.dumps(r.as_dict()))

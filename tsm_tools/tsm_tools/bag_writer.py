@@ -16,6 +16,7 @@ and the DataEnd record the CRC32 of everything before it (the MCAP spec's
 from __future__ import annotations
 
 import json
+import os
 import struct
 import zlib
 from pathlib import Path
@@ -25,6 +26,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 
 CHUNK_BYTES = 64 * 1024
+ROS_DISTRO = 'jazzy'
 RUN_FILE = 'tsm-run.json'
 OP_DATA_END = 0x0F
 # A chunk record: opcode, length, then message start and end time and uncompressed size
@@ -84,6 +86,20 @@ class _FlushingMcapWriter(McapWriter):
             self.close_chunk()
             self.bio.flush()
 
+    def add_connection(self, connection, offered_qos_profiles: str) -> None:
+        """As rosbags writes a channel, plus the ``topic_type_hash`` rosbag2 Jazzy's MCAP
+        storage puts beside ``offered_qos_profiles`` in the channel's metadata."""
+        from io import BytesIO
+        from rosbags.rosbag2.storage_mcap import Channel, write_channel, write_string
+        metadata = BytesIO()
+        for key, value in (('offered_qos_profiles', offered_qos_profiles), ('topic_type_hash', connection.digest)):
+            write_string(metadata, key)
+            write_string(metadata, value)
+        self.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
+                                     connection.ext.serialization_format, metadata.getvalue()))
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
     def close_chunk(self) -> None:
         crc = zlib.crc32(self.chunk.bio.getbuffer())
         self.bio.patch = (self.bio.tell() + CHUNK_CRC_AT, _U32.pack(crc))
@@ -92,6 +108,7 @@ class _FlushingMcapWriter(McapWriter):
             raise RuntimeError('rosbags wrote its chunk record in an unexpected layout: no CRC')
 
     def close(self, version: int, metadata: str) -> None:
+        metadata = _as_jazzy(metadata)
         self.bio.marks = marks = {}
         end_of_chunks = self.bio.tell()
         super().close(version, metadata)
@@ -123,3 +140,26 @@ class BagWriter(Writer):
     def open(self) -> None:
         super().open()
         (Path(self.path) / RUN_FILE).write_text(json.dumps(self._custom, indent=1))
+
+    def close(self) -> None:
+        super().close()
+        meta = Path(self.path) / 'metadata.yaml'
+        tmp = meta.with_suffix('.yaml.tmp')
+        tmp.write_text(_as_jazzy(meta.read_text()))
+        os.replace(tmp, meta)
+
+
+def _as_jazzy(metadata: str) -> str:
+    """The distribution rosbag2 would name: the nodes run ROS 2 Jazzy (rosbags writes its
+    own name there)."""
+    return metadata.replace('ros_distro: rosbags', f'ros_distro: {ROS_DISTRO}')
+
+
+def rosbag2_qos(depth: int, *, reliable: bool = True, transient_local: bool = False):
+    """A publisher's offered QoS as rosbag2 records it (the infinite durations and the
+    automatic liveliness that the rmw reports for a default profile)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    forever = QosTime(9223372036, 854775807)
+    return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+               forever, forever, QosLiveliness.AUTOMATIC, forever, False)

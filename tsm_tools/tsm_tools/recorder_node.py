@@ -21,7 +21,7 @@ from tsm_msgs_py.cdr import stamp_ns
 from tsm_msgs_py.node_support import (
     ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for, run_key)
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
-from tsm_tools.bag_writer import BagWriter
+from tsm_tools.bag_writer import BagWriter, rosbag2_qos
 
 @dataclass(frozen=True)
 class RecorderParams(ParamGroup):
@@ -70,6 +70,7 @@ class RecorderNode(TsmNode):
                                 and (self.params.expect_clock or t != c.CLOCK)]
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
+        qos_offered = rosbag2_qos(c.QOS_DEPTH)     # every contract publisher offers the one profile
         self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), qos)
         self.gate.publishers[c.RECORDER_PROGRESS] = self.progress_pub
         for topic in c.ALL_TOPICS:
@@ -77,7 +78,7 @@ class RecorderNode(TsmNode):
                 continue
             # Recorded where the graph has it (the node's namespace), as rosbag2 would.
             conn = self.writer.add_connection(c.resolved(topic.name, self.get_namespace()), topic.type,
-                                              typestore=typestore)
+                                              typestore=typestore, offered_qos_profiles=[qos_offered])
             self.counts[topic.name] = 0
             sub = self.create_subscription(c.message_class(topic.type), c.endpoint(topic.name),
                                            self._writer_for(topic.name, conn), qos, raw=True)
@@ -139,6 +140,15 @@ class RecorderNode(TsmNode):
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            # Whether the run ended as planned: an interrupted one keeps its planned
+            # duration in duration_s, and says here what it holds (tsm-analyze flags it).
+            complete = bool(self.expected_topics) and (
+                len(self.reached) == len(self.expected_topics) if self.params.final_stamp_ns else
+                bool(self.params.expected_samples) and all(
+                    self.counts[t] >= self.params.expected_samples for t in self.expected_topics))
+            self.writer.set_custom_data('run_complete', 'true' if complete else 'false')
+            held = min(self.latest.values()) if len(self.latest) == len(self.expected_topics) and self.latest else -1
+            self.writer.set_custom_data('recorded_until_s', repr(max(held, 0) / 1e9) if held >= 0 else '')
             self.writer.close()
             if self.foreign:
                 print(f'refused {self.foreign} messages: not signed with this run\'s key, or '

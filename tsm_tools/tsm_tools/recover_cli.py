@@ -136,7 +136,8 @@ def recover(bag: Path, out: Path) -> Recovery:
     writer = BagWriter(out, custom=custom)
     writer.open()
     present = {r[1] for r in rows}
-    conns = {t: writer.add_connection(t, ty, typestore=typestore)
+    qos = [rosbag2_qos(c.QOS_DEPTH)]      # what every contract publisher offers
+    conns = {t: writer.add_connection(t, ty, typestore=typestore, offered_qos_profiles=qos)
              for t, ty in sorted(types.items()) if t in present}
     for log_time, topic, raw in rows:
         writer.write(conns[topic], log_time, raw)
