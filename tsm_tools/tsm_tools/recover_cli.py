@@ -28,7 +28,7 @@ from rosbags.typesys import Stores, get_typestore
 from tsm_msgs_py import contract as c
 
 from tsm_tools.bag import BagError, check_types, custom_data, mcap_files
-from tsm_tools.bag_writer import RUN_FILE, BagWriter
+from tsm_tools.bag_writer import RUN_FILE, BagWriter, rosbag2_qos
 from tsm_tools.cli import CliError, fail
 from tsm_tools.mcap_scan import McapFormatError, Scan, message_bytes, scan
 
