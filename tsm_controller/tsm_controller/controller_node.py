@@ -25,7 +25,7 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_model.estimators import Estimate
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import (
+from tsm_msgs_py.node_support import (usage, 
     EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,
     declare_peers, main_for, run_key, stamp_horizon, wall_extrapolated)
 from tsm_controller.watchdog import WatchdogParams
@@ -46,7 +46,7 @@ class ControllerNode(TsmNode):
         self.sub = self.create_subscription(JointState, c.endpoint(c.ESTIMATE), self.on_estimate, qos, raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
         self.pubs[c.DIAGNOSTICS] = self.diag
-        self.gate = ReadyGate(self, c.CONTROLLER, peers)
+        self.gate = ReadyGate(self, c.CONTROLLER, peers, on_run_end=lambda: self.finish(0))
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.ESTIMATE] = self.sub
         key = run_key()
@@ -191,7 +191,9 @@ class ControllerNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_controller', ControllerNode, args)
+    return main_for('tsm_controller', ControllerNode, args, help_text=usage(
+        'tsm_controller', 'The controller: estimates in, torque commands out, with a watchdog on its input '
+        '(README "The node graph").', [(ControllerConfig, ''), (WatchdogParams, 'watchdog.')]))
 
 
 if __name__ == '__main__':

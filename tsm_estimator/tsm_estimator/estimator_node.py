@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_model.rig import encoder_resolution
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import (
+from tsm_msgs_py.node_support import (usage, 
     EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode,
     declare_peers, main_for, run_key, stamp_horizon, wall_extrapolated)
 
@@ -28,7 +28,7 @@ class EstimatorNode(TsmNode):
         self.pub = self.create_publisher(JointState, c.endpoint(c.ESTIMATE), qos)
         self.sub = self.create_subscription(JointState, c.endpoint(c.ENCODERS), self.on_encoders, qos, raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
-        self.gate = ReadyGate(self, c.ESTIMATOR, peers)
+        self.gate = ReadyGate(self, c.ESTIMATOR, peers, on_run_end=lambda: self.finish(0))
         self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
         self.gate.subscriptions[c.ENCODERS] = self.sub
         key = run_key()
@@ -71,7 +71,9 @@ class EstimatorNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_estimator', EstimatorNode, args)
+    return main_for('tsm_estimator', EstimatorNode, args, help_text=usage(
+        'tsm_estimator', 'The velocity estimator: encoder counts in, velocity and acceleration out '
+        '(README "The velocity estimator").', [(EstimatorConfig, '')]))
 
 
 if __name__ == '__main__':

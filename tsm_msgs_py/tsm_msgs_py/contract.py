@@ -132,6 +132,7 @@ SUBSCRIBES = {
     RECORDER: SAMPLE_TOPICS + (DIAGNOSTICS,),
 }
 READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
+RUN_FINISHED = 'plant:finished'   # on READY, by the plant after its last sample: the others exit
 
 
 # Namespaces. The names above are the contract's names, as a graph in the root namespace

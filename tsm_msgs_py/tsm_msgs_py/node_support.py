@@ -149,27 +149,61 @@ class ReadyGate:
     """
 
     def __init__(self, node: Node, role: str, peers: Peers,
-                 on_all_ready: Callable[[], None] | None = None) -> None:
+                 on_all_ready: Callable[[], None] | None = None,
+                 on_run_end: Callable[[], None] | None = None) -> None:
         self.node, self.role, self.peers = node, role, peers
         qos = QoSProfile(depth=len(contract.ROLES), reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
         self.heard: set[str] = set()
-        node.create_subscription(String, contract.endpoint(contract.READY), lambda m: self.heard.add(m.data), qos)
+        node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
+        self._on_run_end = on_run_end
         self.announced = False
         self.publishers: dict[str, Any] = {}
         self.subscriptions: dict[str, Any] = {}
         self._on_all_ready = on_all_ready
+        self._last_log = time.monotonic()
         from rclpy.clock import Clock, ClockType
         self._timer = node.create_timer(0.02, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    WAIT_LOG_EVERY = 5.0     # seconds between "waiting for" lines
+
+    def _heard(self, msg: String) -> None:
+        self.heard.add(msg.data)
+        if msg.data == contract.RUN_FINISHED and self._on_run_end is not None:
+            self.node.get_logger().info('the plant finished the run: exiting')
+            self._on_run_end()
+
+    def run_finished(self) -> None:
+        """Tell the graph the run is over (the plant, after its last sample)."""
+        self._pub.publish(String(data=contract.RUN_FINISHED))
 
     def _tick(self) -> None:
         if self.poll():
             self._timer.cancel()
             if self._on_all_ready is not None:
                 self._on_all_ready()
-        elif self.announced and self._on_all_ready is None:
+            return
+        now = time.monotonic()
+        if now - self._last_log >= self.WAIT_LOG_EVERY:
+            self._last_log = now
+            self.node.get_logger().info(f'waiting for {self.missing()}')
+        if self.announced and self._on_all_ready is None:
             self._timer.cancel()
+
+    def missing(self) -> str:
+        """Whom this node still waits for, in words."""
+        roles = self.peers.roles
+        if not self.announced:
+            for topic, pub in self.publishers.items():
+                if topic not in _EVENTS and pub.get_subscription_count() < contract.subscribers_of(topic, roles):
+                    return f'the readers of {topic} ({pub.get_subscription_count()} of ' \
+                           f'{contract.subscribers_of(topic, roles)})'
+            for topic, sub in self.subscriptions.items():
+                if sub.get_publisher_count() < contract.publishers_of(topic, roles):
+                    return f'the publisher of {topic}'
+        absent = [r for r in roles if r not in self.heard]
+        return 'peers ' + ', '.join(absent) + ' to announce themselves on ' + contract.READY
 
     def wired(self) -> bool:
         roles = self.peers.roles
@@ -358,8 +392,21 @@ def check_overrides(node: Node) -> None:
                              f'(from -p or a parameter file section for it)')
 
 
+def usage(prog: str, summary: str, groups: Sequence[tuple[type, str]], extra: Sequence[tuple[str, str]] = ()) -> str:
+    """The node's --help: how to run it and every parameter with its type, default and range."""
+    lines = [f'usage: {prog} [--ros-args [-p NAME:=VALUE]... [--params-file FILE] [-r __ns:=/NAMESPACE]]',
+             '', summary, '', 'parameters (ros2 param describe gives the same):']
+    for cls, prefix in groups:
+        for name, f in iter_specs(cls, prefix):
+            default = f.default if f.default is not dataclasses.MISSING else '?'
+            lines.append(f'  {name} = {default!r}: {f.metadata["doc"]} (valid: {describe_field(f)})')
+    for name, doc in (('peers', 'roles taking part in the run (default: all four)'), *extra):
+        lines.append(f'  {name}: {doc}')
+    return '\n'.join(lines)
+
+
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
-             *, drain: float = 0.0, executor: str | None = None) -> int:
+             *, drain: float = 0.0, executor: str | None = None, help_text: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
 
     On SIGINT/SIGTERM the node finishes the callback it is in and stops; with ``drain`` > 0
@@ -369,6 +416,11 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
     """
     node = spinner = None
     stop: list[float] = []
+    argv = list(sys.argv[1:] if args is None else args)
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if help_text is not None and ('-h' in own or '--help' in own):
+        print(help_text)
+        return 0
     try:
         # Our own SIGINT/SIGTERM handling: a callback is never cut in half (a sample is
         # published whole or not at all), and the spin loop ends between callbacks.

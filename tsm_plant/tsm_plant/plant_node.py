@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.cdr import encode_clock
-from tsm_msgs_py.node_support import (
+from tsm_msgs_py.node_support import (usage, 
     EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode, declare_peers, main_for, run_key)
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
 from tsm_plant.run_params import PlantRunParams
@@ -122,6 +122,7 @@ class PlantNode(TsmNode):
             return
         if self.samples and self.plant.step_index >= self.samples:
             self.report()
+            self.gate.run_finished()
             self.finish(0)
             return
         if self.lockstep and self.recorder_ns is not None and self.too_far_ahead():
@@ -212,7 +213,9 @@ class PlantNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_plant', PlantNode, args)
+    return main_for('tsm_plant', PlantNode, args, help_text=usage(
+        'tsm_plant', 'The simulated TSM plant: motor, tendon-sheath pair, joint, environment, encoders and '
+        'loadcells (README "The node graph").', [(PlantParams, ''), (PlantRunParams, '')]))
 
 
 if __name__ == '__main__':

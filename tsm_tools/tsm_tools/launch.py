@@ -348,9 +348,16 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                 except subprocess.TimeoutExpired:
                     failed, died_at = plant, time.monotonic()
                 continue
+            # The estimator and controller exit when the plant announces the end of the run
+            # (contract.RUN_FINISHED, after its "run finished" line); before it, they quit early.
             quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER)
-                          if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None]
-            if quit_early:
+                          if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None
+                          and not graph.report]
+            if quit_early:      # the plant's line may still be in the pipe: a moment for it
+                until = time.monotonic() + 3.0
+                while not graph.report and time.monotonic() < until:
+                    time.sleep(0.02)
+            if quit_early and not graph.report:
                 failed, died_at = quit_early[0], time.monotonic()
                 continue
             k, n, wall = graph.progress

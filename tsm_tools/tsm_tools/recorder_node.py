@@ -18,7 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.cdr import stamp_ns
-from tsm_msgs_py.node_support import (
+from tsm_msgs_py.node_support import (usage, 
     ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for, run_key)
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter, rosbag2_qos
@@ -156,7 +156,9 @@ class RecorderNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_recorder', RecorderNode, args, drain=0.3, executor='draining')
+    return main_for('tsm_recorder', RecorderNode, args, drain=0.3, executor='draining', help_text=usage(
+        'tsm_recorder', 'The recorder: every contract topic into a rosbag2 MCAP bag.', [(RecorderParams, '')],
+        [('topics', 'contract topics to record (default: all)')]))
 
 
 if __name__ == '__main__':
