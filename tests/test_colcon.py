@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from tsm_tools.launch import Domain
 
@@ -75,3 +76,51 @@ def test_a_built_node_refuses_a_bad_parameter(workspace):
                          timeout=60, env=dict(os.environ, ROS_LOG_DIR=str(workspace / 'ros-log')))
     assert out.returncode == 2
     assert 'friction.n = 0.5' in out.stderr and '>= 1' in out.stderr
+
+
+STAND_IN = {
+    'launch/__init__.py': 'class LaunchDescription:\n    def __init__(self, entities):\n        self.entities = list(entities)\n',
+    'launch/actions.py': ('class DeclareLaunchArgument:\n    def __init__(self, name, default_value=None, description=""):\n'
+                          '        self.name, self.default_value, self.description = name, default_value, description\n'
+                          'class OpaqueFunction:\n    def __init__(self, function):\n        self.function = function\n'),
+    'launch/substitutions.py': ('class LaunchConfiguration:\n    def __init__(self, name):\n        self.name = name\n'
+                                '    def perform(self, context):\n        return context[self.name]\n'),
+    'launch_ros/__init__.py': '',
+    'launch_ros/actions.py': 'class Node:\n    def __init__(self, **kwargs):\n        self.kwargs = kwargs\n',
+}
+
+
+@pytest.mark.parametrize('shape', ['graph', 'loop'])
+def test_the_launch_files_are_installed_and_describe_the_graph(workspace, tmp_path, shape, monkeypatch):
+    """The launch package is not on PyPI: the installed file runs against a minimal
+    stand-in of launch/launch_ros with the classes it uses (what launch itself would do
+    with them is not run here)."""
+    import importlib.util
+    for rel, text in STAND_IN.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for mod in [m for m in sys.modules if m == 'launch' or m.startswith(('launch.', 'launch_ros'))]:
+        monkeypatch.delitem(sys.modules, mod)
+    path = workspace / 'install' / 'tsm_tools' / 'share' / 'tsm_tools' / 'launch' / f'tsm_{shape}.launch.py'
+    assert path.is_file()
+    spec = importlib.util.spec_from_file_location(f'tsm_{shape}_launch', path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    desc = module.generate_launch_description()
+    args = {e.name: e.default_value for e in desc.entities if hasattr(e, 'default_value')}
+    assert set(args) == {'scenario', 'namespace', 'mode', 'duration', 'seed', 'params', 'bag'}
+    assert args['mode'] == ('realtime' if shape == 'loop' else 'lockstep')
+    context = {**args, 'namespace': '/left', 'bag': str(tmp_path / 'bag'), 'duration': '2'}
+    nodes = [n.kwargs for n in next(e for e in desc.entities if hasattr(e, 'function')).function(context)]
+    want = {'graph': ['recorder_node', 'estimator_node', 'controller_node', 'plant_node'],
+            'loop': ['recorder_node', 'estimator_node', 'controller_node']}[shape]
+    assert [n['executable'] for n in nodes] == want
+    assert {n['namespace'] for n in nodes} == {'/left'}
+    assert all(n['remappings'] == [('/clock', '/left/clock')] for n in nodes)
+    params = yaml.safe_load(Path(nodes[0]['parameters'][0]).read_text())
+    assert set(params) == {f'/left/{n["name"]}' for n in nodes}
+    assert params['/left/tsm_estimator']['ros__parameters']['kind'] == 'tilli'
+    assert params['/left/tsm_estimator']['ros__parameters']['use_sim_time'] is (shape == 'graph')
+    peers = params['/left/tsm_recorder']['ros__parameters']['peers']
+    assert ('plant' in peers) is (shape == 'graph')

@@ -17,6 +17,12 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- for the launch files (share/tsm_tools/launch), with a full ROS 2 install -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <!-- rosbags and mcap come from PyPI (requirements.txt); rosdep has no keys for them. -->
   <test_depend>python3-pytest</test_depend>
   <export>

@@ -9,6 +9,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # Not tsm_tools/launch/: from the repository root that folder would shadow tsm_tools.launch.
+        ('share/' + package_name + '/launch', ['launchfiles/tsm_graph.launch.py', 'launchfiles/tsm_loop.launch.py']),
     ],
     package_data={'tsm_tools': ['scenarios/*.yaml', 'limits/*.yaml']},
     install_requires=['setuptools', 'pyyaml', 'numpy', 'rosbags', 'mcap', 'matplotlib', 'tqdm'],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import json
 import sys
 from pathlib import Path
@@ -74,6 +75,9 @@ def main(argv: list[str] | None = None) -> int:
                 raise CliError(f'limits {args.check} must map scenario names to limits')
         reports = [analyze_bag(b, estimators=kinds) for b in args.bags]
         for r in reports:
+            if math.isnan(r.mse_truth):
+                print(f'{PROG}: {r.bag}: no /tsm/truth in the bag (a rig run): the MSE is the encoder\'s only',
+                      file=sys.stderr)
             if r.complete is False:
                 print(f'{PROG}: {r.bag}: an interrupted run ({r.samples} samples, {r.duration_s:g} s recorded): '
                       'its figures cover only that part', file=sys.stderr)

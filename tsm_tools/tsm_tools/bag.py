@@ -289,10 +289,16 @@ def read_series(bag: Path, topics: Iterable[str], *, scanned=None) -> dict[str, 
 
 
 def tracking(bag: Path, *, scanned=None) -> dict[str, np.ndarray]:
-    """Reference, joint encoder and true joint angle on the common sample stamps."""
-    s = read_series(bag, [c.REFERENCE, c.ENCODERS, c.TRUTH], scanned=scanned)
-    ref, enc, tru = s[c.REFERENCE], s[c.ENCODERS], s[c.TRUTH]
-    stamps = np.intersect1d(np.intersect1d(ref.stamps, enc.stamps), tru.stamps)
+    """Reference, joint encoder and true joint angle on the common sample stamps; a bag
+    without truth (a rig's run) gets ``y`` all NaN, and the analysis says so."""
+    scanned = scanned if scanned is not None else scan_bag(bag)
+    with_truth = scanned.count(c.TRUTH) > 0
+    s = read_series(bag, [c.REFERENCE, c.ENCODERS] + ([c.TRUTH] if with_truth else []), scanned=scanned)
+    ref, enc = s[c.REFERENCE], s[c.ENCODERS]
+    stamps = np.intersect1d(ref.stamps, enc.stamps)
+    if with_truth:
+        tru = s[c.TRUTH]
+        stamps = np.intersect1d(stamps, tru.stamps)
     if stamps.size == 0:
         raise BagError(f'{bag}: reference and encoder stamps never coincide')
 
@@ -301,4 +307,5 @@ def tracking(bag: Path, *, scanned=None) -> dict[str, np.ndarray]:
         return series.column(field, name)[idx]
 
     return {'t': stamps / 1e9, 'y_r': pick(ref, 'position', 'joint'),
-            'y_enc': pick(enc, 'position', 'joint'), 'y': pick(tru, 'position', 'joint')}
+            'y_enc': pick(enc, 'position', 'joint'),
+            'y': pick(tru, 'position', 'joint') if with_truth else np.full(stamps.size, np.nan)}

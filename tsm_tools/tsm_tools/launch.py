@@ -140,12 +140,14 @@ class Interrupted(Exception):
 
 
 def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path,
-                    extra: dict, namespace: str = '/') -> dict:
-    """The ROS 2 parameter file of the run, one section per node, keyed by the node's
-    fully qualified name (rcl matches a section to a node by it)."""
+                    extra: dict, namespace: str = '/', roles: tuple[str, ...] = c.ROLES) -> dict:
+    """The ROS 2 parameter file of the run, one section per node of ``roles``, keyed by
+    the node's fully qualified name (rcl matches a section to a node by it). Without the
+    plant (a rig's driver elsewhere) the recorder records what the loop and a driver
+    publish, not the simulator's truth."""
     lockstep = mode == 'lockstep'
     samples = int(round(duration / scenario.plant.period))
-    peers = list(c.ROLES)
+    peers = [r for r in c.ROLES if r in roles]
     sections = {
         'tsm_plant': merge(scenario.node_parameters.get('tsm_plant', {}),
                            {'seed': scenario.plant.seed, 'mode': mode, 'duration': duration,
@@ -159,8 +161,12 @@ def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path
                          'expect_clock': lockstep,
                          'metadata': json.dumps(extra)},
     }
+    if c.PLANT not in roles:
+        sections['tsm_recorder']['topics'] = [t for t in (c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND,
+                                                          c.CONTROLLER_STATE, c.DIAGNOSTICS)]
     prefix = '' if namespace == '/' else namespace + '/'
-    return {prefix + node: {'ros__parameters': values} for node, values in sections.items()}
+    return {prefix + c.NODE_NAMES[role]: {'ros__parameters': sections[c.NODE_NAMES[role]]}
+            for role in c.ROLES if role in roles}
 
 
 def child_env(domain: int, log_dir: Path) -> dict[str, str]:
@@ -183,14 +189,14 @@ class Graph:
     """The node processes of one run."""
 
     def __init__(self, params_file: Path, work: Path, env: dict[str, str],
-                 keep_fds: tuple[int, ...] = (), namespace: str = '/') -> None:
+                 keep_fds: tuple[int, ...] = (), namespace: str = '/', roles: tuple[str, ...] = c.ROLES) -> None:
         self.nodes: dict[str, NodeProcess] = {}
         # Each node dies with this process (node_support.die_with_parent reads this).
         env = {**env, PARENT_ENV: str(os.getpid())}
         self.progress = (0, 0, 0.0)
         self.recorded_ns = -1
         self.report = ''
-        for role in START_ORDER:
+        for role in (r for r in START_ORDER if r in roles):
             log = work / f'{c.NODE_NAMES[role]}.log'
             proc = subprocess.Popen(
                 [sys.executable, '-m', MODULES[role], '--ros-args', '--params-file', str(params_file),
@@ -221,7 +227,7 @@ class Graph:
 
     def stop(self, roles=None, *, grace: float = 10.0) -> None:
         """SIGINT, then SIGTERM, then SIGKILL, to every still-running node of ``roles``."""
-        todo = [self.nodes[r] for r in (roles or self.nodes) if self.nodes[r].proc.poll() is None]
+        todo = [self.nodes[r] for r in (roles or self.nodes) if r in self.nodes and self.nodes[r].proc.poll() is None]
         for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
             for n in todo:
                 if n.proc.poll() is None:
@@ -276,8 +282,15 @@ STOP = _Stop()
 
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
-              grace: float = 3.0, signed: bool = True, namespace: str = '/') -> RunResult:
-    """Run the node graph once; raises :class:`RunFailed` naming the node that failed."""
+              grace: float = 3.0, signed: bool = True, namespace: str = '/',
+              external: bool = False) -> RunResult:
+    """Run the node graph once; raises :class:`RunFailed` naming the node that failed.
+    ``external``: no simulated plant; estimator, controller and recorder run against a
+    plant or rig driver started elsewhere (realtime), and the run ends when the recorder
+    holds the last sample."""
+    roles = tuple(r for r in c.ROLES if r != c.PLANT) if external else c.ROLES
+    if external and mode != 'realtime':
+        raise CliError('--plant external runs in realtime (lockstep needs the simulated plant\'s /clock)')
     namespace = c.check_namespace(namespace)
     bag = bag.resolve()
     if bag.exists():
@@ -292,7 +305,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     work = Path(tempfile.mkdtemp(prefix='tsm-run-'))
     params_file = work / 'params.yaml'
     params_file.write_text(yaml.dump(node_parameters(
-        scenario, mode=mode, duration=duration, bag=bag, extra=extra, namespace=namespace), Dumper=_NoAliases,
+        scenario, mode=mode, duration=duration, bag=bag, extra=extra, namespace=namespace, roles=roles),
+        Dumper=_NoAliases,
         sort_keys=False))
     STOP.stopping = True      # a signal while the processes start is acted on once they have
     env = child_env(domain.id, work / 'ros-logs')
@@ -301,7 +315,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     env.pop(trust.KEY_ENV, None)
     if signed:
         env[trust.KEY_ENV] = os.environ.get(trust.KEY_ENV) or trust.new_key()
-    graph = Graph(params_file, work, env, keep_fds=(domain.fd,), namespace=namespace)
+    graph = Graph(params_file, work, env, keep_fds=(domain.fd,), namespace=namespace, roles=roles)
     bar = None
     t_start = time.monotonic()
     failed: NodeProcess | None = None
@@ -311,6 +325,9 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         if STOP.received:
             raise KeyboardInterrupt
         bar = _Progress(enabled=progress, duration=duration)
+        if external:
+            failed = _watch_external(graph, bar, bag, duration, start_timeout, grace, t_start)
+            raise _Done
         plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
         died_at = None
         while True:
@@ -366,6 +383,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                                 f'(nodes never all ready)\n{plant.tail()}')
             bar.update(k * scenario.plant.period, wall)
             time.sleep(0.05)
+    except _Done:
+        pass
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -384,7 +403,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
             interrupted = True   # a signal while a finished run was stopping still stops
         STOP.stopping = False
     wall = time.monotonic() - t_start
-    reached = graph.progress[0] * scenario.plant.period
+    reached = graph.progress[0] * scenario.plant.period if not external else max(graph.recorded_ns, 0) / 1e9
     if failed is not None:
         code = failed.proc.returncode
         how = f'exited with code {code}' if code >= 0 else f'was killed by signal {-code}'
@@ -401,6 +420,38 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                      duration_s=duration, wall_s=wall, mse_encoder=mse(data['y_enc'], data['y_r']),
                      mse_truth=mse(data['y'], data['y_r']), samples=int(data['t'].size),
                      plant_report=graph.report)
+
+
+class _Done(Exception):
+    """The external run's watch ended (its outcome is in ``failed``)."""
+
+
+def _watch_external(graph: 'Graph', bar, bag: Path, duration: float, start_timeout: float, grace: float,
+                    t_start: float) -> 'NodeProcess | None':
+    """Watch a run against an external plant until the recorder holds the last sample;
+    the node that failed, if one did."""
+    recorder = graph.nodes[c.RECORDER]
+    while True:
+        bad = graph.dead()
+        if bad is not None:
+            until = time.monotonic() + grace      # the others react, the bag shows it
+            while time.monotonic() < until and recorder.proc.poll() is None:
+                time.sleep(0.05)
+            return bad
+        if recorder.proc.poll() == 0:
+            return None
+        quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER) if graph.nodes[r].proc.poll() == 0]
+        if quit_early:
+            return quit_early[0]
+        elapsed = time.monotonic() - t_start
+        if graph.recorded_ns < 0 and elapsed > start_timeout:
+            raise RunFailed(f'no plant or rig driver published {c.ENCODERS} (or the loop did not answer) '
+                            f'within {start_timeout:g} s; {bag_state(bag)}')
+        if elapsed > start_timeout + 2 * duration + 30:
+            raise RunFailed(f'the run did not reach its last sample (t = {duration:g} s) within '
+                            f'{elapsed:.0f} s; {bag_state(bag)}')
+        bar.update(max(graph.recorded_ns, 0) / 1e9, elapsed)
+        time.sleep(0.05)
 
 
 class _Progress:
@@ -431,7 +482,11 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument('--scenario', required=True, help=f"scenario ({', '.join(available())}) or a YAML file")
     p.add_argument('--duration', type=float, help="sim time [s] (default: the scenario's)")
-    p.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep')
+    p.add_argument('--mode', choices=('lockstep', 'realtime'),
+                   help='lockstep (default) or realtime (the only mode with --plant external)')
+    p.add_argument('--plant', choices=('simulated', 'external'), default='simulated',
+                   help='external: start estimator, controller and recorder only, against a plant or rig '
+                        'driver started elsewhere on the same topics (README "A rig in place of the plant")')
     p.add_argument('--seed', type=int, help='seed (default: the scenario file\'s, else 0)')
     p.add_argument('--trials', type=int, default=1, help='run seeds SEED..SEED+N-1 (default 1)')
     p.add_argument('--params', type=Path, help='ROS 2 parameter file overriding any node parameter')
@@ -461,6 +516,9 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
         raise CliError(f'--seed must be between 0 and {SEED_MAX} (got {args.seed})')
     if args.domain_id is not None and not 0 <= args.domain_id <= DOMAIN_ID_MAX:
         raise CliError(f'--domain-id must be between 0 and {DOMAIN_ID_MAX} (got {args.domain_id})')
+    if args.plant == 'external' and args.mode == 'lockstep':
+        raise CliError('--plant external runs in realtime (lockstep needs the simulated plant\'s /clock)')
+    args.mode = args.mode or ('realtime' if args.plant == 'external' else 'lockstep')
     try:
         args.namespace = c.check_namespace(args.namespace)
     except ValueError as exc:
@@ -520,7 +578,8 @@ def main(argv: list[str] | None = None) -> int:
             scenario = base.with_seed(first + trial)
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
-                               grace=args.grace, signed=not args.unsigned, namespace=args.namespace)
+                               grace=args.grace, signed=not args.unsigned, namespace=args.namespace,
+                               external=args.plant == 'external')
             print_result(result, scenario, as_json=args.json)
         return 0
     except (CliError, ScenarioError, ParameterError, BagError) as exc:
@@ -543,7 +602,10 @@ def print_result(r: RunResult, scenario: Scenario, *, as_json: bool) -> None:
         print(f'  plant: {r.plant_report}')
     print(f'  bag: {r.bag}')
     print(f'  MSE joint encoder vs reference (from the bag): {r.mse_encoder:.4e} rad²')
-    print(f'  MSE true joint vs reference (from the bag):    {r.mse_truth:.4e} rad²')
+    if math.isnan(r.mse_truth):
+        print('  MSE true joint vs reference:                  - (no /tsm/truth: a rig run; encoder MSE only)')
+    else:
+        print(f'  MSE true joint vs reference (from the bag):    {r.mse_truth:.4e} rad²')
     if scenario.sim.paper_mse:
         print(f'  paper:                                        {scenario.sim.paper_mse:.4e} rad²')
     sys.stdout.flush()

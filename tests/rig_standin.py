@@ -1,0 +1,93 @@
+"""A stand-in for a real rig's driver: publishes only encoders and loadcells from a
+private model (a rigid joint with Coulomb friction, nothing of tsm_plant), takes
+/tsm/command, in real time at 100 Hz. Used by tests/test_rig.py.
+
+    python tests/rig_standin.py NAMESPACE SAMPLES
+
+It speaks the topic contract as any driver would: relative names under its namespace,
+JointStates stamped t_k = k·T, signed with the run's key from TSM_RUN_KEY when given, and
+it starts once the loop's nodes have announced themselves on tsm/ready.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py import trust
+from tsm_msgs_py.cdr import decode_joint_state, encode_joint_state
+
+PERIOD = 0.01
+RESOLUTION = 2 * math.pi / (4 * 3600)         # the encoders' quadrature counts
+M, DAMPING, K_E, COULOMB = 0.0349, 0.0105, 0.4185, 0.004
+
+
+def main() -> int:
+    namespace, samples = sys.argv[1], int(sys.argv[2])
+    key = trust.load_key()
+    rclpy.init()
+    node = rclpy.create_node('rig_driver', namespace=namespace)
+    qos = c.qos_profile()
+    enc_pub = node.create_publisher(JointState, c.endpoint(c.ENCODERS), qos)
+    load_pub = node.create_publisher(JointState, c.endpoint(c.LOADCELLS), qos)
+    state = {'y': 0.0, 'yd': 0.0, 'u': 0.0, 'u_ns': -1, 'k': 0}
+
+    def on_command(raw: bytes) -> None:
+        if key is not None and not trust.verify(key, c.COMMAND, raw):
+            return
+        msg = decode_joint_state(raw)
+        stamp, names, effort = msg.stamp_ns, msg.name, msg.effort
+        published = (state['k'] - 1) * round(PERIOD * 1e9)
+        if tuple(names) == c.COMMAND_NAMES and state['u_ns'] < stamp <= published:
+            state['u'], state['u_ns'] = max(-1.0, min(1.0, effort[0])), stamp
+
+    node.create_subscription(JointState, c.endpoint(c.COMMAND), on_command, qos, raw=True)
+    heard: set[str] = set()
+    ready = QoSProfile(depth=len(c.ROLES), reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(String, c.endpoint(c.READY), lambda m: heard.add(m.data), ready)
+
+    def sign(topic: str, raw: bytes) -> bytes:
+        return raw if key is None else trust.sign(key, topic, raw)
+
+    deadline = time.monotonic() + 120
+    while not heard >= {c.ESTIMATOR, c.CONTROLLER, c.RECORDER}:
+        if time.monotonic() > deadline:
+            print('rig: the loop never announced itself', file=sys.stderr)
+            return 1
+        rclpy.spin_once(node, timeout_sec=0.05)
+    start = time.monotonic()
+    while state['k'] < samples:
+        k = state['k']
+        ns = k * round(PERIOD * 1e9)
+        y = state['y']
+        reading = round(y / RESOLUTION) * RESOLUTION
+        enc_pub.publish(sign(c.ENCODERS, encode_joint_state(ns, c.ENCODER_NAMES, position=(reading, reading))))
+        tension = 10.0 + state['u'] / 0.025 / 2
+        load_pub.publish(sign(c.LOADCELLS, encode_joint_state(ns, c.LOADCELL_NAMES,
+                                                               effort=(20.0 - tension, tension))))
+        state['k'] = k + 1
+        while time.monotonic() < start + (k + 1) * PERIOD:    # commands come in meanwhile
+            rclpy.spin_once(node, timeout_sec=max(0.0, start + (k + 1) * PERIOD - time.monotonic()))
+        u = state['u'] if state['u_ns'] >= ns - 5 * round(PERIOD * 1e9) else 0.0   # a stale command: none
+        h = PERIOD / 10
+        for _ in range(10):
+            yd = state['yd']
+            friction = COULOMB * math.copysign(1.0, yd) if yd else 0.0
+            ydd = (u - K_E * state['y'] - DAMPING * yd - friction) / M
+            state['y'] += h * yd
+            state['yd'] += h * ydd
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

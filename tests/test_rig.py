@@ -1,0 +1,60 @@
+"""A rig in place of the plant: tsm-launch --plant external runs estimator, controller and
+recorder against a stand-in rig driver (tests/rig_standin.py: encoders and loadcells only,
+from a private model), and the run records and analyses without truth."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py import trust
+from tsm_tools.bag import iter_raw, metadata, tracking
+from tsm_tools.launch import Domain
+
+BIN = Path(sys.executable).parent
+HERE = Path(__file__).resolve().parent
+SAMPLES = 300
+
+
+def test_the_loop_runs_against_a_rig_driver_started_elsewhere(tmp_path):
+    domain = Domain()            # the rig and the loop share it, in their own namespace
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain.id), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+           trust.KEY_ENV: trust.new_key()}      # the driver signs with the run's key
+    bag = tmp_path / 'rig'
+    try:
+        rig = subprocess.Popen([sys.executable, HERE / 'rig_standin.py', '/rig', str(SAMPLES)], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        run = subprocess.run([BIN / 'tsm-launch', '--plant', 'external', '--scenario', 'experiment',
+                              '--duration', str(SAMPLES * 0.01), '--namespace', '/rig', '--domain-id',
+                              str(domain.id), '--bag', bag, '--json', '--no-progress'],
+                             env=env, capture_output=True, text=True, timeout=600)
+        rig_out = rig.communicate(timeout=120)
+    finally:
+        if rig.poll() is None:
+            rig.kill()
+        domain.release()
+    assert run.returncode == 0, run.stderr
+    assert rig.returncode == 0, rig_out
+    result = json.loads(run.stdout)
+    names = {t['topic_metadata']['name'] for t in metadata(bag)['topics_with_message_count']}
+    assert names == {c.resolved(t, '/rig') for t in (c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND,
+                                                      c.CONTROLLER_STATE, c.DIAGNOSTICS)}
+    counts: dict[str, int] = {}
+    for topic, _, _ in iter_raw(bag):
+        counts[topic] = counts.get(topic, 0) + 1
+    assert counts[c.ENCODERS] == SAMPLES and counts[c.COMMAND] == SAMPLES
+    data = tracking(bag)
+    assert np.isnan(data['y']).all() and math.isnan(result['mse_truth'])
+    assert result['mse_encoder'] == float(np.mean((data['y_enc'] - data['y_r']) ** 2))
+    # The loop closes on the rig: the joint follows the 0.4 rad reference (an RMS error
+    # under a quarter of it; the number itself depends on the rig's timing).
+    assert result['mse_encoder'] < (0.1) ** 2
+    a = subprocess.run([BIN / 'tsm-analyze', bag], capture_output=True, text=True, timeout=120)
+    assert a.returncode == 0 and 'no /tsm/truth in the bag (a rig run)' in a.stderr

@@ -1,0 +1,83 @@
+"""What the `ros2 launch` files start (tsm_tools/launchfiles/*.launch.py, installed to share/tsm_tools/launch), without the launch
+package: the nodes of a graph shape with their parameter file, namespace and remaps.
+
+The launch files only map :func:`graph_nodes` onto ``launch_ros.actions.Node``, so the
+parameters a node gets under ``ros2 launch`` are the ones ``tsm-launch`` gives it (one
+function, :func:`tsm_tools.launch.node_parameters`, writes both).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from tsm_msgs_py import contract as c
+from tsm_msgs_py import trust
+from tsm_tools.launch import _NoAliases, default_bag, node_parameters
+from tsm_tools.scenarios import load
+
+# Graph shapes: which roles a launch file starts. "loop" is the estimator, the controller
+# and the recorder, for a plant or rig driver started elsewhere on the same topics.
+SHAPES = {'graph': (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT),
+          'loop': (c.RECORDER, c.ESTIMATOR, c.CONTROLLER)}
+PACKAGES = {c.PLANT: ('tsm_plant', 'plant_node'), c.ESTIMATOR: ('tsm_estimator', 'estimator_node'),
+            c.CONTROLLER: ('tsm_controller', 'controller_node'), c.RECORDER: ('tsm_tools', 'recorder_node')}
+# Launch arguments: name, default, description.
+ARGUMENTS = (
+    ('scenario', 'experiment', 'scenario name or parameter file (tsm-sim --scenario)'),
+    ('namespace', '/', 'ROS 2 namespace of the graph'),
+    ('mode', 'lockstep', 'lockstep (the plant publishes /clock) or realtime'),
+    ('duration', '', "sim time [s] (default: the scenario's)"),
+    ('seed', '', "seed (default: the scenario's)"),
+    ('params', '', 'a parameter file overriding the scenario'),
+    ('bag', '', 'bag directory (default: bags/<scenario>-s<seed>-<time>)'),
+)
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    package: str
+    executable: str
+    name: str
+    namespace: str
+    parameters: str                              # a parameter file
+    remappings: tuple[tuple[str, str], ...] = ()
+    env: dict[str, str] = field(default_factory=dict)
+
+
+def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -> list[NodeSpec]:
+    """The nodes of ``shape`` for the launch arguments (strings, as launch gives them)."""
+    if shape not in SHAPES:
+        raise ValueError(f'unknown graph shape {shape!r} (one of {", ".join(SHAPES)})')
+    get = lambda k: args.get(k) or dict((a, d) for a, d, _ in ARGUMENTS)[k]   # noqa: E731
+    namespace = c.check_namespace(get('namespace'))
+    mode = get('mode')
+    if mode not in ('lockstep', 'realtime'):
+        raise ValueError(f'mode: {mode!r} is not lockstep or realtime')
+    if shape == 'loop' and mode == 'lockstep':
+        raise ValueError('the loop shape runs against a plant or rig started elsewhere: mode:=realtime '
+                         '(lockstep needs the simulated plant\'s /clock)')
+    params = Path(get('params')) if get('params') else None
+    scenario = load(get('scenario'), overrides=params)
+    if get('seed'):
+        scenario = scenario.with_seed(int(get('seed')))
+    duration = float(get('duration')) if get('duration') else scenario.sim.duration
+    if not (math.isfinite(duration) and duration >= scenario.plant.period):
+        raise ValueError(f'duration: {duration} s is not a run (one period is {scenario.plant.period} s)')
+    bag = Path(get('bag')) if get('bag') else default_bag(scenario.name, scenario.plant.seed)
+    extra = {'scenario': scenario.name, 'seed': str(scenario.plant.seed), 'mode': mode,
+             'controller': scenario.controller.kind, 'estimator': scenario.estimator.kind,
+             'duration_s': repr(duration), 'namespace': namespace, 'launched_by': 'ros2 launch'}
+    sections = node_parameters(scenario, mode=mode, duration=duration, bag=bag.resolve(), extra=extra,
+                               namespace=namespace, roles=SHAPES[shape])
+    work = work or Path(tempfile.mkdtemp(prefix='tsm-launch-'))
+    file = work / 'params.yaml'
+    file.write_text(yaml.dump(sections, Dumper=_NoAliases, sort_keys=False))
+    remaps = () if namespace == '/' else ((c.CLOCK, namespace + c.CLOCK),)
+    env = {trust.KEY_ENV: trust.new_key()}      # the run's nodes act on each other's messages only
+    return [NodeSpec(*PACKAGES[role], c.NODE_NAMES[role], namespace, str(file), remaps, env)
+            for role in SHAPES[shape]]
