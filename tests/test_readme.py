@@ -177,3 +177,26 @@ def test_the_bag_folder_name_in_bags_readme():
     name = default_bag('experiment', 3).name
     assert re.fullmatch(r'experiment-s3-\d{8}-\d{6}', name)
     assert '`bags/<scenario>-s<seed>-<YYYYmmdd-HHMMSS>/`' in text
+
+
+def test_the_python_api_block_runs_as_it_is(tmp_path, monkeypatch):
+    block = re.search(r'## Scripting runs from Python\n.*?```python\n(.*?)```', README, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, 'README.md', 'exec'), {})
+    assert (tmp_path / 'bags' / 'api-demo' / 'metadata.yaml').is_file()
+
+
+def test_the_foxglove_layout_names_contract_topics():
+    import json
+    from tsm_msgs_py import contract
+    layout = json.loads((Path(__file__).resolve().parents[1] / 'docs' / 'foxglove-layout.json').read_text())
+    topics = {t.name for t in contract.ALL_TOPICS}
+    for key, cfg in layout['configById'].items():
+        paths = [p['value'] for p in cfg.get('paths', [])] + ([cfg['topicPath']] if 'topicPath' in cfg else [])
+        for path in paths:
+            topic, _, field = path.partition('.')
+            assert topic in topics, (key, path)
+            if field:
+                name, index = re.fullmatch(r'(\w+)\[(\d+)\]', field).groups()
+                layout_names = contract.NAMES[topic]
+                assert int(index) < len(layout_names), (key, path)

@@ -11,6 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools', 'numpy'],
+    package_data={'tsm_plant': ['py.typed']},
     zip_safe=True,
     maintainer='TSM control stack maintainers',
     maintainer_email='maintainers@tsm-control.org',

@@ -12,7 +12,7 @@ setup(
         # Not tsm_tools/launch/: from the repository root that folder would shadow tsm_tools.launch.
         ('share/' + package_name + '/launch', ['launchfiles/tsm_graph.launch.py', 'launchfiles/tsm_loop.launch.py']),
     ],
-    package_data={'tsm_tools': ['scenarios/*.yaml', 'limits/*.yaml']},
+    package_data={'tsm_tools': ['scenarios/*.yaml', 'limits/*.yaml', 'py.typed']},
     install_requires=['setuptools', 'pyyaml', 'numpy', 'rosbags', 'mcap', 'matplotlib', 'tqdm'],
     zip_safe=True,
     maintainer='TSM control stack maintainers',

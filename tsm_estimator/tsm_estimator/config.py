@@ -5,14 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from tsm_estimator.velocity_estimator import (
-    EulerDifferentiator, EulerParams, LowPassDifferentiator, LowPassParams,
-    TilliMontanariEstimator, TilliParams, VelocityEstimator)
+    ESTIMATORS, EulerParams, LowPassParams, TilliParams, VelocityEstimator)
 from tsm_msgs_py.params import ParamGroup, spec
 
 
 @dataclass(frozen=True)
 class EstimatorConfig(ParamGroup):
-    kind: str = spec('tilli', choices=('tilli', 'euler', 'lowpass'), doc='velocity estimator', read_only=True)
+    kind: str = spec('tilli', choices=tuple(ESTIMATORS), doc='velocity estimator', read_only=True)
     tilli: TilliParams = field(default_factory=TilliParams)
     euler: EulerParams = field(default_factory=EulerParams)
     lowpass: LowPassParams = field(default_factory=LowPassParams)
@@ -26,9 +25,9 @@ class EstimatorConfig(ParamGroup):
 
 
 def make_estimator(config: EstimatorConfig) -> VelocityEstimator:
-    """A fresh estimator of the configured kind."""
-    if config.kind == 'tilli':
-        return TilliMontanariEstimator(config.tilli)
-    if config.kind == 'euler':
-        return EulerDifferentiator(config.euler)
-    return LowPassDifferentiator(config.lowpass)
+    """A fresh estimator of the configured kind (an unknown kind is an error)."""
+    try:
+        cls, _ = ESTIMATORS[config.kind]
+    except KeyError:
+        raise ValueError(f'unknown estimator kind {config.kind!r} (one of {", ".join(ESTIMATORS)})') from None
+    return cls(getattr(config, config.kind))

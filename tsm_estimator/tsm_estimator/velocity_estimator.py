@@ -118,6 +118,8 @@ class LowPassDifferentiator(_KernelEstimator):
     Params, KIND = LowPassParams, model.LOWPASS
 
 
+# The registry: kind -> (estimator, its parameter group). A new estimator adds its class
+# here, a parameter group of that name in config.EstimatorConfig, and its tests.
 ESTIMATORS = {
     'tilli': (TilliMontanariEstimator, TilliParams),
     'euler': (EulerDifferentiator, EulerParams),

@@ -3,21 +3,21 @@
 from __future__ import annotations
 
 import argparse
-import math
 import json
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from tsm_estimator.velocity_estimator import ESTIMATORS
 from tsm_msgs_py import contract as c
 from tsm_tools.analysis import BagReport, analyze_bag, check_limits, group_table, reestimate
 from tsm_tools.bag import BagError, read_series, scan_bag, tracking
 from tsm_tools.cli import CliError, fail
 
 PROG = 'tsm-analyze'
-ESTIMATORS = ('tilli', 'euler', 'lowpass')
 
 
 def _parser() -> argparse.ArgumentParser:
