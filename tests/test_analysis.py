@@ -166,3 +166,16 @@ def test_struct_decoder_agrees_with_rosbags():
         assert list(eff) == list(ref.effort)
         n += 1
     assert n == 500 * 8
+
+
+def test_a_glob_over_the_reference_folder_skips_the_file_beside_the_bags():
+    out = tsm('tsm-analyze', *[str(p) for p in sorted(REF.iterdir())])
+    assert out.returncode == 0, out.stderr
+    assert 'skipped' in out.stderr and 'expected.yaml: a file, not a bag' in out.stderr
+    assert all(name in out.stdout for name in ('experiment ', 'experiment-varied', 'no-compensation'))
+
+
+def test_the_seed_is_an_integer_in_json_as_in_tsm_sim():
+    import json
+    out = tsm('tsm-analyze', str(REF / 'experiment-s1'), '--json')
+    assert json.loads(out.stdout)['seed'] == 1

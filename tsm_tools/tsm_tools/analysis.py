@@ -34,7 +34,7 @@ class BagReport:
     scenario: str
     controller: str
     estimator: str
-    seed: str
+    seed: int | None                 # None: the bag does not say (an int, as tsm-sim's JSON has it)
     mode: str
     parameter_digest: str
     samples: int
@@ -77,7 +77,7 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
             late = int(state.column('position', 'late_commands')[-1])
     report = BagReport(
         bag=str(bag), scenario=meta.get('scenario', '?'), controller=meta.get('controller', '?'),
-        estimator=meta.get('estimator', '?'), seed=meta.get('seed', '?'), mode=meta.get('mode', '?'),
+        estimator=meta.get('estimator', '?'), seed=_seed(meta.get('seed')), mode=meta.get('mode', '?'),
         parameter_digest=meta.get('parameter_digest', '?'), samples=int(data['t'].size),
         duration_s=round(data['t'].size * period, 9), mse_encoder=mse(data['y_enc'], data['y_r']),
         mse_truth=mse(data['y'], data['y_r']), rmse_encoder=float(np.sqrt(np.mean(err_enc ** 2))),
@@ -156,12 +156,12 @@ def group_table(reports: Sequence[BagReport]) -> list[str]:
         by.setdefault(r.scenario, []).append(r)
     for scen, rows in by.items():
         paper = PAPER_TRIALS.get(scen, ())
-        for r in sorted(rows, key=lambda r: (_int(r.seed), r.bag)):
-            trial = _int(r.seed)
+        for r in sorted(rows, key=lambda r: (-1 if r.seed is None else r.seed, r.bag)):
+            trial = -1 if r.seed is None else r.seed
             ref = paper[trial - 1] if 1 <= trial <= len(paper) else (paper[0] if len(paper) == 1 else None)
             late = '-' if r.late_commands is None else str(r.late_commands)
             clip = '-' if r.saturated_controller is None else str(r.saturated_controller)
-            lines.append(f'{scen:24s} {r.seed:>4s} {r.mse_encoder:12.4e} {r.mse_truth:11.4e} '
+            lines.append(f'{scen:24s} {"?" if r.seed is None else r.seed:>4} {r.mse_encoder:12.4e} {r.mse_truth:11.4e} '
                          f'{r.max_abs_error:9.4f} {r.rms_torque:8.4f} {r.saturations:4d} {clip:>4s} {late:>5s}   '
                          f"{'' if ref is None else f'{ref:.4e}':>20s}")
         vals = np.array([r.mse_encoder for r in rows])
@@ -172,11 +172,11 @@ def group_table(reports: Sequence[BagReport]) -> list[str]:
     return lines
 
 
-def _int(text: str) -> int:
+def _seed(text: str | None) -> int | None:
     try:
         return int(text)
-    except ValueError:
-        return -1
+    except (TypeError, ValueError):
+        return None
 
 
 def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:

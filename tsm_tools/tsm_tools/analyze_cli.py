@@ -14,7 +14,7 @@ import yaml
 from tsm_estimator.velocity_estimator import ESTIMATORS
 from tsm_msgs_py import contract as c
 from tsm_tools.analysis import BagReport, analyze_bag, check_limits, group_table, reestimate
-from tsm_tools.bag import BagError, read_series, scan_bag, tracking
+from tsm_tools.bag import BagError, custom_data, read_series, scan_bag, tracking
 from tsm_tools.cli import CliError, fail
 
 PROG = 'tsm-analyze'
@@ -31,6 +31,18 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _bounds(bag: Path) -> dict[str, tuple[float, float]]:
+    """The adaptive law's projection bounds in the run's parameters (none if not projected)."""
+    from tsm_controller.config import ControllerConfig
+    from tsm_msgs_py.params import ParameterError, build, flatten
+    try:
+        params = json.loads(custom_data(bag).get('parameters', '{}')).get('tsm_controller', {})
+        ab = build(ControllerConfig, flatten(params)).adaptive_backstepping
+    except (ValueError, AttributeError, ParameterError):
+        return {}
+    return {'m_hat': (ab.m_min, ab.m_max), 'D_hat': (0.0, ab.D_max)} if ab.projection else {}
+
+
 def plot_bag(bag: Path, report: BagReport, out: Path) -> list[Path]:
     from tsm_tools import figures
     out.mkdir(parents=True, exist_ok=True)
@@ -44,7 +56,9 @@ def plot_bag(bag: Path, report: BagReport, out: Path) -> list[Path]:
         values = {n: st.position[:, i] for i, n in enumerate(st.names)}
         if 'm_hat' in values:
             made.append(figures.adaptive_figure(st.stamps / 1e9, values, f'adaptive estimates: {title}',
-                                                out / f'{stem}-adaptive.png'))
+                                                out / f'{stem}-adaptive.png', bounds=_bounds(bag)))
+    if not scanned.count(c.TRUTH):      # a rig run: no true velocity to compare estimators with
+        return made
     s = read_series(bag, [c.ENCODERS, c.TRUTH], scanned=scanned)
     t = s[c.ENCODERS].stamps / 1e9
     period = float(np.median(np.diff(t)))
@@ -73,6 +87,14 @@ def main(argv: list[str] | None = None) -> int:
                 raise CliError(f'limits {args.check} is not valid YAML') from None
             if not isinstance(limits, dict):
                 raise CliError(f'limits {args.check} must map scenario names to limits')
+        # A glob over a bag folder (bags/reference/*) picks up files beside the bags: said, skipped.
+        bags = [b for b in args.bags if b.is_dir() or b.suffix == '.mcap' or not b.exists()]
+        if bags:
+            for b in args.bags:
+                if b not in bags:
+                    print(f'{PROG}: skipped {b}: a file, not a bag (a rosbag2 directory or an .mcap file)',
+                          file=sys.stderr)
+            args.bags = bags
         reports = [analyze_bag(b, estimators=kinds) for b in args.bags]
         for r in reports:
             if math.isnan(r.mse_truth):

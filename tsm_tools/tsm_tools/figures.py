@@ -40,16 +40,22 @@ def tracking_figure(data: dict[str, np.ndarray], title: str, path: Path) -> Path
     return _save(fig, (ax1, ax2), path)
 
 
-def adaptive_figure(t: np.ndarray, values: dict[str, np.ndarray], title: str, path: Path) -> Path:
+def adaptive_figure(t: np.ndarray, values: dict[str, np.ndarray], title: str, path: Path,
+                    bounds: dict[str, tuple[float, float]] | None = None) -> Path:
+    """The adaptive estimates over time, with their projection bounds when projected."""
     plt = _plt()
     keys = [k for k in ('m_hat', 'D_hat', 'theta_hat_1', 'theta_hat_2', 'theta_hat_3') if k in values]
     fig, axes = plt.subplots(len(keys), 1, figsize=(7, 1.4 * len(keys) + 0.8), sharex=True)
     axes = np.atleast_1d(axes)
-    labels = {'m_hat': r'$\hat m$', 'D_hat': r'$\hat D^*$', 'theta_hat_1': r'$\hat\Theta_1$',
+    labels = {'m_hat': r'$\hat m$ [kg·m²]', 'D_hat': r'$\hat D^*$ [N·m]', 'theta_hat_1': r'$\hat\Theta_1$',
               'theta_hat_2': r'$\hat\Theta_2$', 'theta_hat_3': r'$\hat\Theta_3$'}
     for ax, k in zip(axes, keys):
         ax.plot(t, values[k], lw=1.0)
-        ax.set_ylabel(labels[k])
+        for i, b in enumerate((bounds or {}).get(k, ())):
+            ax.axhline(b, color='0.5', ls='--', lw=0.8, label='projection bounds' if i == 0 else None)
+        if (bounds or {}).get(k):
+            ax.legend(fontsize=7, loc='lower right')
+        ax.set_ylabel(labels[k], fontsize=8)
     axes[0].set_title(title, fontsize=10)
     axes[-1].set_xlabel('time [s]')
     return _save(fig, axes, path)
