@@ -263,10 +263,10 @@ def scan_bag(bag: Path):
     return total
 
 
-def iter_raw(bag: Path, topics: Iterable[str] | None = None):
-    """(topic, log_time_ns, raw bytes) of every message, chunk by chunk."""
+def iter_raw(bag: Path, topics: Iterable[str] | None = None, *, scanned=None):
+    """(topic, log_time_ns, raw bytes) of every message (of ``topics``), chunk by chunk."""
     from tsm_tools.mcap_scan import message_bytes
-    s = scan_bag(bag)
+    s = scanned if scanned is not None else scan_bag(bag)
     wanted = None if topics is None else set(topics)
     for cid, ch in s.channels.items():
         if wanted is not None and ch.topic not in wanted:

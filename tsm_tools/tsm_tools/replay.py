@@ -19,14 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from tsm_msgs_py import contract as c
-from tsm_tools.bag import BagError, scan_bag
+from tsm_tools.bag import BagError, iter_raw, scan_bag
 from tsm_tools.cli import CliError, fail
 
 PROG = 'tsm-replay'
 
 
 def load_messages(bag: Path, topics: list[str] | None) -> tuple[list[tuple[int, str, bytes]], dict[str, str]]:
-    from tsm_tools.mcap_scan import message_bytes
     s = scan_bag(bag)
     types = {ch.topic: ch.schema_name for ch in s.channels.values()}
     if topics:
@@ -43,13 +42,7 @@ def load_messages(bag: Path, topics: list[str] | None) -> tuple[list[tuple[int, 
               file=sys.stderr)
     topics = topics or [t for t in types if t not in foreign]
     rank = {t.name: i for i, t in enumerate(c.TOPICS)}
-    out = []
-    for cid, ch in s.channels.items():
-        if topics and ch.topic not in topics:
-            continue
-        for part in s.parts.get(cid, []):
-            for i in range(part.log_time.size):
-                out.append((int(part.log_time[i]), ch.topic, message_bytes(part, i)))
+    out = [(log_time, topic, raw) for topic, log_time, raw in iter_raw(bag, topics or None, scanned=s)]
     out.sort(key=lambda m: (m[0], rank.get(m[1], 99)))
     return out, types
 
@@ -64,10 +57,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--wait-for', nargs='*', default=[], metavar='ROLE',
                    help=f"roles to wait for on /tsm/ready ({', '.join(c.ROLES)})")
     p.add_argument('--start-timeout', type=float, default=60.0)
+    p.add_argument('--namespace', default='/', help='publish under this namespace (a graph run with '
+                   'tsm-launch --namespace; default /: the contract names)')
     args = p.parse_args(argv)
     try:
         if not args.rate > 0:
             raise CliError(f'--rate must be > 0 (got {args.rate})')
+        try:
+            args.namespace = c.check_namespace(args.namespace)
+        except ValueError as exc:
+            raise CliError(f'--namespace: {exc}') from None
         bad = [r for r in args.wait_for if r not in c.ROLES]
         if bad:
             raise CliError(f"--wait-for: unknown role {bad[0]!r} (roles: {', '.join(c.ROLES)})")
@@ -93,13 +92,15 @@ def replay(messages, types, args) -> int:
     node = rclpy.create_node('tsm_replay')
     try:
         qos = c.qos_profile()
-        pubs = {t: node.create_publisher(c.message_class(types[t]), t, qos)
+        ns = args.namespace
+        pubs = {t: node.create_publisher(c.message_class(types[t]), c.resolved(t, ns), qos)
                 for t in sorted({m[1] for m in messages})}
-        clock_pub = node.create_publisher(c.message_class(c.CLOCK_TYPE), c.CLOCK, qos) if args.clock else None
+        clock_pub = node.create_publisher(c.message_class(c.CLOCK_TYPE), c.resolved(c.CLOCK, ns), qos) \
+            if args.clock else None
         heard: set[str] = set()
         ready_qos = QoSProfile(depth=len(c.ROLES), reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(String, c.READY, lambda m: heard.add(m.data), ready_qos)
+        node.create_subscription(String, c.resolved(c.READY, ns), lambda m: heard.add(m.data), ready_qos)
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         deadline = time.monotonic() + args.start_timeout
