@@ -81,3 +81,25 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
     env = {trust.KEY_ENV: trust.new_key()}      # the run's nodes act on each other's messages only
     return [NodeSpec(*PACKAGES[role], c.NODE_NAMES[role], namespace, str(file), remaps, env)
             for role in SHAPES[shape]]
+
+
+def launch_description(shape: str):
+    """The LaunchDescription of a shape (what the launch files return; needs launch_ros)."""
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+    from launch.substitutions import LaunchConfiguration
+    from launch_ros.actions import Node
+
+    def nodes(context, *args, **kwargs):
+        values = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
+        return [Node(package=n.package, executable=n.executable, name=n.name, namespace=n.namespace,
+                     parameters=[n.parameters], remappings=list(n.remappings), additional_env=n.env,
+                     output='screen')
+                for n in graph_nodes(shape, values)]
+
+    defaults = {'mode': 'realtime'} if shape == 'loop' else {}
+    return LaunchDescription([
+        *[DeclareLaunchArgument(name, default_value=defaults.get(name, default), description=doc)
+          for name, default, doc in ARGUMENTS],
+        OpaqueFunction(function=nodes),
+    ])
