@@ -89,3 +89,28 @@ def test_the_wildcard_section_applies_to_every_node_that_has_the_parameter(tmp_p
     f.write_text("/**:\n  ros__parameters:\n    no_such: 1\n")
     with pytest.raises(ScenarioError, match=r"p.yaml: /\*\*: parameter no_such is no node's"):
         load('experiment', overrides=f)
+
+
+def test_sections_for_another_namespace_are_another_graphs(tmp_path):
+    f = tmp_path / 'p.yaml'
+    f.write_text('/left/tsm_controller:\n  ros__parameters:\n    pid.kp: 3.0\n'
+                 '/right/tsm_controller:\n  ros__parameters:\n    pid.kp: 4.0\n'
+                 '/*/tsm_controller:\n  ros__parameters:\n    pid.ki: 7.0\n'
+                 '/left/**:\n  ros__parameters:\n    pid.kd: 0.5\n')
+    left = load('no-compensation', overrides=f, namespace='/left').controller.pid
+    right = load('no-compensation', overrides=f, namespace='/right').controller.pid
+    root = load('no-compensation', overrides=f).controller.pid
+    assert (left.kp, left.ki, left.kd) == (3.0, 7.0, 0.5)
+    assert (right.kp, right.ki, right.kd) == (4.0, 7.0, 0.05)
+    assert (root.kp, root.ki, root.kd) == (2.0, 2.0, 0.05)       # the scenario's own
+
+
+def test_sections_for_one_node_merge_in_file_order(tmp_path):
+    f = tmp_path / 'p.yaml'
+    f.write_text('tsm_controller:\n  ros__parameters:\n    pid.kp: 3.0\n    pid.ki: 1.0\n'
+                 '/**/tsm_controller:\n  ros__parameters:\n    pid.kp: 5.0\n')
+    pid = load('no-compensation', overrides=f).controller.pid
+    assert (pid.kp, pid.ki) == (5.0, 1.0)
+    f.write_text('/left/tsm_plnat:\n  ros__parameters:\n    u_max: 1.0\n')
+    with pytest.raises(ScenarioError, match=r"unknown node section '/left/tsm_plnat'"):
+        load('experiment', overrides=f, namespace='/left')

@@ -44,12 +44,13 @@ def test_the_loop_runs_against_a_rig_driver_started_elsewhere(tmp_path):
     assert rig.returncode == 0, rig_out
     result = json.loads(run.stdout)
     names = {t['topic_metadata']['name'] for t in metadata(bag)['topics_with_message_count']}
-    assert names == {c.resolved(t, '/rig') for t in (c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND,
+    assert names == {c.resolved(t, '/rig') for t in (c.ENCODERS, c.LOADCELLS, c.ESTIMATE, c.REFERENCE, c.COMMAND,
                                                       c.CONTROLLER_STATE, c.DIAGNOSTICS)}
     counts: dict[str, int] = {}
     for topic, _, _ in iter_raw(bag):
         counts[topic] = counts.get(topic, 0) + 1
     assert counts[c.ENCODERS] == SAMPLES and counts[c.COMMAND] == SAMPLES
+    assert counts[c.LOADCELLS] >= SAMPLES - 1     # recorded, not awaited: the last may come after the end
     data = tracking(bag)
     assert np.isnan(data['y']).all() and math.isnan(result['mse_truth'])
     assert result['mse_encoder'] == float(np.mean((data['y_enc'] - data['y_r']) ** 2))

@@ -35,6 +35,7 @@ def test_the_loop_shape_records_what_a_rig_run_has(tmp_path):
     rec = yaml.safe_load(Path(nodes[0].parameters).read_text())['tsm_recorder']['ros__parameters']
     assert rec['peers'] == [c.ESTIMATOR, c.CONTROLLER, c.RECORDER]
     assert c.TRUTH not in rec['topics'] and c.ENCODERS in rec['topics'] and rec['expect_clock'] is False
+    assert c.LOADCELLS in rec['topics'] and c.LOADCELLS not in rec['final_topics']
 
 
 @pytest.mark.parametrize('args, match', [

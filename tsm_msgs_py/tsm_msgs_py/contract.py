@@ -152,7 +152,12 @@ def check_namespace(namespace: str) -> str:
     ns = '/' + namespace.strip('/') if namespace not in ('', '/') else '/'
     if ns != '/' and not re.fullmatch(r'(/[A-Za-z_][A-Za-z0-9_]*)+', ns):
         raise ValueError(f'{namespace!r} is not a ROS 2 namespace (/name[/name...], letters, digits, _)')
+    if len(ns) > MAX_NAMESPACE:     # the longest contract topic and its services must fit rcl's limits
+        raise ValueError(f'namespace {ns[:20]}... is {len(ns)} characters long, more than {MAX_NAMESPACE}')
     return ns
+
+
+MAX_NAMESPACE = 100
 
 
 def resolved(name: str, namespace: str = '/') -> str:

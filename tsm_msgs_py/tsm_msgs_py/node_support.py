@@ -158,6 +158,7 @@ class ReadyGate:
         self.heard: set[str] = set()
         node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
         self._on_run_end = on_run_end
+        self._finished_word = trust.tagged_text(run_key(), contract.READY, contract.RUN_FINISHED)
         self.announced = False
         self.publishers: dict[str, Any] = {}
         self.subscriptions: dict[str, Any] = {}
@@ -170,13 +171,14 @@ class ReadyGate:
 
     def _heard(self, msg: String) -> None:
         self.heard.add(msg.data)
-        if msg.data == contract.RUN_FINISHED and self._on_run_end is not None:
+        # In a signed run only the run's plant can end it (the word carries its tag).
+        if msg.data == self._finished_word and self._on_run_end is not None:
             self.node.get_logger().info('the plant finished the run: exiting')
             self._on_run_end()
 
     def run_finished(self) -> None:
         """Tell the graph the run is over (the plant, after its last sample)."""
-        self._pub.publish(String(data=contract.RUN_FINISHED))
+        self._pub.publish(String(data=self._finished_word))
 
     def _tick(self) -> None:
         if self.poll():

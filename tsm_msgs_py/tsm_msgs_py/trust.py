@@ -107,3 +107,13 @@ def unsigned(raw: bytes) -> bytes:
     if len(raw) >= _SIGNED_BODY and raw[_HEAD:_HEAD + 4] == _TAG_FRAME:
         return raw[:_HEAD] + _EMPTY_FRAME + raw[_SIGNED_BODY:]
     return raw
+
+
+def tagged_text(key: bytes | None, topic: str, text: str) -> str:
+    """``text`` with a tag of ``key`` for ``topic`` appended (``text`` as it is without a key):
+    for the few String messages that act on a run (the plant's end-of-run word)."""
+    if key is None:
+        return text
+    mac = _mac(key, topic)
+    mac.update(text.encode())
+    return f'{text}:{_b64(mac).decode()}'

@@ -185,6 +185,9 @@ def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:
     means = {scen: float(np.mean([r.mse_encoder for r in reports if r.scenario == scen]))
              for scen in {r.scenario for r in reports}}
     for r in reports:
+        if r.complete is False:       # a limit says nothing about a run that did not finish
+            broken.append(f'{r.bag}: an interrupted run ({r.samples} samples): no limit can be checked on it')
+            continue
         rule = limits.get(r.scenario)
         if not isinstance(rule, dict):
             continue

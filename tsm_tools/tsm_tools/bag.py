@@ -7,6 +7,7 @@ the layout is fixed by the contract, and the analysis of an hour-long bag stays 
 from __future__ import annotations
 
 import dataclasses
+import json
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -215,17 +216,27 @@ def custom_data(bag: Path) -> dict[str, str]:
 
 
 def bag_namespace(bag: Path) -> str:
-    """The namespace of the graph that recorded the bag ('/' when not recorded)."""
-    ns = custom_data(bag).get('namespace', '/')
+    """The namespace of the graph that recorded the bag ('/' when not recorded): from
+    metadata.yaml, or from the run file beside the .mcap when metadata.yaml is missing."""
+    custom = custom_data(bag)
+    if not custom and not (Path(bag) / 'metadata.yaml').is_file():
+        from tsm_tools.bag_writer import RUN_FILE
+        try:
+            custom = json.loads((Path(bag) / RUN_FILE).read_text())
+        except (OSError, ValueError):
+            custom = {}
+        custom = custom if isinstance(custom, dict) else {}
+    ns = str(custom.get('namespace', '/'))
     try:
         return c.check_namespace(ns)
     except ValueError as exc:
         raise BagError(f"{Path(bag) / 'metadata.yaml'}: custom_data namespace: {exc}") from None
 
 
-def check_types(scanned, path: Path) -> None:
-    """A one-line :class:`BagError` if a contract topic is stored with another message type."""
-    types = {t.name: t.type for t in c.ALL_TOPICS}
+def check_types(scanned, path: Path, namespace: str = '/') -> None:
+    """A one-line :class:`BagError` if a contract topic (under ``namespace``) is stored with
+    another message type."""
+    types = {c.resolved(t.name, namespace): t.type for t in c.ALL_TOPICS}
     for ch in scanned.channels.values():
         want = types.get(ch.topic)
         if want is not None and ch.schema_name != want:

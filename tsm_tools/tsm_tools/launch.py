@@ -46,6 +46,8 @@ NICE = {c.RECORDER: 10}
 DOMAIN_RANGE = range(1, 102)      # ROS 2 advises 0-101 (higher ids clash with ephemeral ports)
 # Fast DDS maps a domain to UDP ports 7400 + 250·id + ...: 232 is the last that fits.
 DOMAIN_ID_MAX = 232
+# An external driver that sends nothing new for this long has stopped [s].
+EXTERNAL_STALL = 10.0
 # Longest run tsm-launch accepts [s sim]: 10 days, 8.64e7 samples at 100 Hz.
 MAX_DURATION = 864000.0
 SEED_MAX = 2**31 - 1
@@ -161,9 +163,10 @@ def node_parameters(scenario: Scenario, *, mode: str, duration: float, bag: Path
                          'expect_clock': lockstep,
                          'metadata': json.dumps(extra)},
     }
-    if c.PLANT not in roles:
-        sections['tsm_recorder']['topics'] = [t for t in (c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND,
-                                                          c.CONTROLLER_STATE, c.DIAGNOSTICS)]
+    if c.PLANT not in roles:    # what a driver and the loop publish; a driver's loadcells are optional
+        awaited = [c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND, c.CONTROLLER_STATE]
+        sections['tsm_recorder']['topics'] = awaited + [c.LOADCELLS, c.DIAGNOSTICS]
+        sections['tsm_recorder']['final_topics'] = awaited
     prefix = '' if namespace == '/' else namespace + '/'
     return {prefix + c.NODE_NAMES[role]: {'ros__parameters': sections[c.NODE_NAMES[role]]}
             for role in c.ROLES if role in roles}
@@ -319,6 +322,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     bar = None
     t_start = time.monotonic()
     failed: NodeProcess | None = None
+    stalled = ''
     interrupted = None
     try:
         STOP.stopping = False    # inside the try: from here a signal always reaches the finally
@@ -326,7 +330,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
             raise KeyboardInterrupt
         bar = _Progress(enabled=progress, duration=duration)
         if external:
-            failed = _watch_external(graph, bar, bag, duration, start_timeout, grace, t_start)
+            failed, stalled = _watch_external(graph, bar, duration, start_timeout, grace, t_start, namespace)
             raise _Done
         plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
         died_at = None
@@ -407,11 +411,18 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     if failed is not None:
         code = failed.proc.returncode
         how = f'exited with code {code}' if code >= 0 else f'was killed by signal {-code}'
-        held = max(graph.recorded_ns, -1) / 1e9
-        raise RunFailed(f'node {failed.name} {how} (the plant had reached t = {reached:.2f} s, '
-                        f'the recorder held every sample up to t = {held:.2f} s); '
+        held = (f'the recorder held every sample up to t = {graph.recorded_ns / 1e9:.2f} s'
+                if graph.recorded_ns >= 0 else 'the recorder held no complete sample')
+        where = '' if external else f'the plant had reached t = {reached:.2f} s, '
+        raise RunFailed(f'node {failed.name} {how} ({where}{held}); '
                         f'the other nodes were stopped; {bag_state(bag)}'
                         f'\n  node logs: {work}\n  last lines of {failed.name}:\n{failed.tail()}')
+    if stalled:
+        refused = [line.strip() for line in graph.nodes[c.RECORDER].tail(50).splitlines() if 'refused' in line]
+        said = refused[-1][refused[-1].index('refused'):] if refused else ''
+        hint = (f'; the recorder {said}: sign the driver\'s messages with {trust.KEY_ENV}, '
+                'or run --unsigned') if said else ''
+        raise RunFailed(f'{stalled}{hint}; {bag_state(bag)}\n  node logs: {work}')
     shutil.rmtree(work, ignore_errors=True)
     if interrupted:
         raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, {bag_state(bag)}')
@@ -426,31 +437,35 @@ class _Done(Exception):
     """The external run's watch ended (its outcome is in ``failed``)."""
 
 
-def _watch_external(graph: 'Graph', bar, bag: Path, duration: float, start_timeout: float, grace: float,
-                    t_start: float) -> 'NodeProcess | None':
-    """Watch a run against an external plant until the recorder holds the last sample;
-    the node that failed, if one did."""
+def _watch_external(graph: 'Graph', bar, duration: float, start_timeout: float, grace: float,
+                    t_start: float, namespace: str) -> 'tuple[NodeProcess | None, str]':
+    """Watch a run against an external plant until the recorder holds the last sample:
+    the node that failed, or why the run did not complete ('' if it did)."""
     recorder = graph.nodes[c.RECORDER]
+    encoders = c.resolved(c.ENCODERS, namespace)
+    last_ns, last_change = -1, time.monotonic()
     while True:
         bad = graph.dead()
         if bad is not None:
             until = time.monotonic() + grace      # the others react, the bag shows it
             while time.monotonic() < until and recorder.proc.poll() is None:
                 time.sleep(0.05)
-            return bad
+            return bad, ''
         if recorder.proc.poll() == 0:
-            return None
+            return None, ''
         quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER) if graph.nodes[r].proc.poll() == 0]
         if quit_early:
-            return quit_early[0]
-        elapsed = time.monotonic() - t_start
-        if graph.recorded_ns < 0 and elapsed > start_timeout:
-            raise RunFailed(f'no plant or rig driver published {c.ENCODERS} (or the loop did not answer) '
-                            f'within {start_timeout:g} s; {bag_state(bag)}')
-        if elapsed > start_timeout + 2 * duration + 30:
-            raise RunFailed(f'the run did not reach its last sample (t = {duration:g} s) within '
-                            f'{elapsed:.0f} s; {bag_state(bag)}')
-        bar.update(max(graph.recorded_ns, 0) / 1e9, elapsed)
+            return quit_early[0], ''
+        now = time.monotonic()
+        if graph.recorded_ns != last_ns:
+            last_ns, last_change = graph.recorded_ns, now
+        if graph.recorded_ns < 0 and now - t_start > start_timeout:
+            return None, (f'nothing recorded within {start_timeout:g} s: no plant or rig driver published '
+                          f'{encoders}, or the loop did not answer it')
+        if graph.recorded_ns >= 0 and now - last_change > EXTERNAL_STALL:
+            return None, (f'nothing new recorded for {EXTERNAL_STALL:g} s: the driver stopped at '
+                          f't = {graph.recorded_ns / 1e9:.2f} s of {duration:g} s')
+        bar.update(max(graph.recorded_ns, 0) / 1e9, now - t_start)
         time.sleep(0.05)
 
 
@@ -499,6 +514,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--unsigned', action='store_true',
                    help='no run key: the nodes act on any well-formed message in their stamp '
                         'window (for a rig driver that does not sign; README "Trust model")')
+    p.add_argument('--start-timeout', type=float, default=60.0,
+                   help='seconds to wait for the graph to start (with --plant external: for the first '
+                        'recorded sample) (default 60)')
     p.add_argument('--grace', type=float, default=3.0,
                    help='seconds the graph keeps running after a node dies, so the bag records '
                         'how the others reacted (default 3)')
@@ -523,13 +541,15 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
         args.namespace = c.check_namespace(args.namespace)
     except ValueError as exc:
         raise CliError(f'--namespace: {exc}') from None
+    if not (math.isfinite(args.start_timeout) and args.start_timeout > 0):
+        raise CliError(f'--start-timeout must be a finite number of seconds > 0 (got {args.start_timeout})')
     if not math.isfinite(args.grace) or args.grace < 0:
         raise CliError(f'--grace must be a finite number of seconds >= 0 (got {args.grace})')
     try:
         trust.load_key()
     except trust.RunKeyError as exc:
         raise CliError(str(exc)) from None
-    base = load(args.scenario, overrides=args.params)
+    base = load(args.scenario, overrides=args.params, namespace=args.namespace)
     first = base.plant.seed if args.seed is None else args.seed
     if first + args.trials - 1 > SEED_MAX:
         raise CliError(f'--seed {first} with --trials {args.trials} runs past the largest seed {SEED_MAX}')
@@ -579,6 +599,7 @@ def main(argv: list[str] | None = None) -> int:
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
                                grace=args.grace, signed=not args.unsigned, namespace=args.namespace,
+                               start_timeout=args.start_timeout,
                                external=args.plant == 'external')
             print_result(result, scenario, as_json=args.json)
         return 0

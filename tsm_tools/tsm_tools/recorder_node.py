@@ -68,6 +68,15 @@ class RecorderNode(TsmNode):
         self.progress_ns = -1
         self.expected_topics = [t for t in topics if t in c.SAMPLE_TOPICS
                                 and (self.params.expect_clock or t != c.CLOCK)]
+        # The topics the run's end is judged on (default: every sample topic recorded); a
+        # rig's optional ones (its loadcells) are recorded but not awaited.
+        final = declare_string_list(self, 'final_topics', ['all'], 'sample topics whose last sample ends the '
+                                    'recording (default all: every recorded sample topic)')
+        final = [] if final == ['all'] else final
+        bad = [t for t in final if t not in self.expected_topics]
+        if bad:
+            raise ParameterError(f'parameter final_topics is invalid: {bad[0]} is not a recorded sample topic')
+        self.expected_topics = final or self.expected_topics
         self.gate = ReadyGate(self, c.RECORDER, peers)
         qos = c.qos_profile()
         qos_offered = rosbag2_qos(c.QOS_DEPTH)     # every contract publisher offers the one profile

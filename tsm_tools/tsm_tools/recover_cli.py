@@ -77,9 +77,10 @@ def _notes(path: Path, s: Scan, rec: Recovery) -> None:
         rec.notes.append(f'{path.name} was cut short (no DataEnd record): its last, incomplete record is lost')
 
 
-def _check_summary_channels(path: Path, s: Scan, rec: Recovery) -> None:
-    """Channels known only from the summary (no CRC): contract topics, with the contract's type."""
-    types = {t.name: t.type for t in c.ALL_TOPICS}
+def _check_summary_channels(path: Path, s: Scan, rec: Recovery, namespace: str = '/') -> None:
+    """Channels known only from the summary (no CRC): contract topics (where a graph under
+    ``namespace`` has them), with the contract's type."""
+    types = {c.resolved(t.name, namespace): t.type for t in c.ALL_TOPICS}
     for cid in sorted(s.from_summary):
         ch = s.channels[cid]
         if ch.topic not in types:
@@ -103,6 +104,10 @@ def recover(bag: Path, out: Path) -> Recovery:
         raise CliError(f'{out} exists already; choose another --out')
     rec = Recovery()
     custom = run_metadata(bag, rec.notes)
+    try:
+        namespace = c.check_namespace(str(custom.get('namespace', '/')))
+    except ValueError:
+        namespace = '/'
     rows = []
     types: dict[str, str] = {}
     for path in mcap_files(bag):
@@ -114,8 +119,8 @@ def recover(bag: Path, out: Path) -> Recovery:
         except McapFormatError as exc:
             raise BagError(f'{path}: {exc}') from None
         _notes(path, s, rec)
-        _check_summary_channels(path, s, rec)
-        check_types(s, path)
+        _check_summary_channels(path, s, rec, namespace)
+        check_types(s, path, namespace)
         for cid, ch in s.channels.items():
             types[ch.topic] = ch.schema_name
             for part in s.parts.get(cid, []):

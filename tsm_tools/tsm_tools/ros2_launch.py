@@ -9,6 +9,7 @@ function, :func:`tsm_tools.launch.node_parameters`, writes both).
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,7 +18,8 @@ import yaml
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
-from tsm_tools.launch import _NoAliases, default_bag, node_parameters
+from tsm_tools.cli import CliError
+from tsm_tools.launch import MAX_DURATION, SEED_MAX, _NoAliases, check_bag_path, default_bag, node_parameters
 from tsm_tools.scenarios import load
 
 # Graph shapes: which roles a launch file starts. "loop" is the estimator, the controller
@@ -35,6 +37,7 @@ ARGUMENTS = (
     ('seed', '', "seed (default: the scenario's)"),
     ('params', '', 'a parameter file overriding the scenario'),
     ('bag', '', 'bag directory (default: bags/<scenario>-s<seed>-<time>)'),
+    ('unsigned', 'false', "true: no run key (a driver that does not sign); else TSM_RUN_KEY's, or a new one"),
 )
 
 
@@ -62,13 +65,27 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
         raise ValueError('the loop shape runs against a plant or rig started elsewhere: mode:=realtime '
                          '(lockstep needs the simulated plant\'s /clock)')
     params = Path(get('params')) if get('params') else None
-    scenario = load(get('scenario'), overrides=params)
+    scenario = load(get('scenario'), overrides=params, namespace=namespace)
     if get('seed'):
-        scenario = scenario.with_seed(int(get('seed')))
-    duration = float(get('duration')) if get('duration') else scenario.sim.duration
-    if not (math.isfinite(duration) and duration >= scenario.plant.period):
-        raise ValueError(f'duration: {duration} s is not a run (one period is {scenario.plant.period} s)')
+        try:
+            seed = int(get('seed'))
+        except ValueError:
+            raise ValueError(f'seed: {get("seed")!r} is not an integer') from None
+        if not 0 <= seed <= SEED_MAX:
+            raise ValueError(f'seed: {seed} is not between 0 and {SEED_MAX}')
+        scenario = scenario.with_seed(seed)
+    try:
+        duration = float(get('duration')) if get('duration') else scenario.sim.duration
+    except ValueError:
+        raise ValueError(f'duration: {get("duration")!r} is not a number of seconds') from None
+    if not (math.isfinite(duration) and scenario.plant.period <= duration <= MAX_DURATION):
+        raise ValueError(f'duration: {duration} s is not a run (one period is {scenario.plant.period} s, '
+                         f'the longest {MAX_DURATION:g} s)')
     bag = Path(get('bag')) if get('bag') else default_bag(scenario.name, scenario.plant.seed)
+    try:
+        check_bag_path(bag)
+    except CliError as exc:
+        raise ValueError(f'bag: {exc}') from None
     extra = {'scenario': scenario.name, 'seed': str(scenario.plant.seed), 'mode': mode,
              'controller': scenario.controller.kind, 'estimator': scenario.estimator.kind,
              'duration_s': repr(duration), 'namespace': namespace, 'launched_by': 'ros2 launch'}
@@ -78,7 +95,15 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
     file = work / 'params.yaml'
     file.write_text(yaml.dump(sections, Dumper=_NoAliases, sort_keys=False))
     remaps = () if namespace == '/' else ((c.CLOCK, namespace + c.CLOCK),)
-    env = {trust.KEY_ENV: trust.new_key()}      # the run's nodes act on each other's messages only
+    unsigned = get('unsigned').lower()
+    if unsigned not in ('true', 'false'):
+        raise ValueError(f'unsigned: {unsigned!r} is not true or false')
+    if unsigned == 'true':
+        if os.environ.get(trust.KEY_ENV):
+            raise ValueError(f'unsigned:=true with {trust.KEY_ENV} set: unset it (the nodes would sign with it)')
+        env = {}
+    else:      # the run's nodes act on each other's (and a signing driver's) messages only
+        env = {trust.KEY_ENV: os.environ.get(trust.KEY_ENV) or trust.new_key()}
     return [NodeSpec(*PACKAGES[role], c.NODE_NAMES[role], namespace, str(file), remaps, env)
             for role in SHAPES[shape]]
 

@@ -114,23 +114,54 @@ def _parse_yaml(text: str, path: Path) -> dict[str, Any]:
                                 f'(a node section holds only {SECTION_KEY})')
         if not isinstance(section, dict) or not isinstance(section.get(SECTION_KEY), (dict, type(None))):
             raise ScenarioError(f'{path}: section {node!r} must hold a {SECTION_KEY} mapping')
-        name = _node_key(str(node))
-        if name in out and name != WILDCARD:
-            raise ScenarioError(f'{path}: two sections for node {name!r} ({node!r} and an earlier one)')
-        out[name] = section.get(SECTION_KEY) or {}
+        out[str(node)] = section.get(SECTION_KEY) or {}
     return out
 
 
-WILDCARD = '/**'
+def read_sections(path: Path, namespace: str = '/') -> dict[str, Any]:
+    """A ROS 2 parameter file as node -> values for a graph under ``namespace``."""
+    return _sections(_read_yaml(path), path, namespace)
 
 
-def _node_key(key: str) -> str:
-    """The node a parameter-file section is for, matched as rcl does: ``tsm_plant``,
-    ``/tsm_plant``, ``/**/tsm_plant`` and ``/ns/tsm_plant`` are the node ``tsm_plant``
-    (a graph runs under one namespace); ``/**`` is every node."""
-    if key in ('/**', '**'):
-        return WILDCARD
-    return key.rstrip('/').rsplit('/', 1)[-1]
+def _pattern(key: str) -> 're.Pattern[str]':
+    """rcl's matching of a section key to a node's fully qualified name: ``*`` one name,
+    ``**`` any number of them (none included)."""
+    pat = ''
+    for token in key.strip('/').split('/'):
+        pat += '(/[^/]+)*' if token == '**' else '/[^/]+' if token == '*' else '/' + re.escape(token)
+    return re.compile(pat)
+
+
+def _sections(raw: dict[str, Any], path: Path, namespace: str) -> dict[str, Any]:
+    """The file's sections as node -> values for a graph under ``namespace``, in file order
+    (a later section wins, as rcl merges them). A bare ``tsm_plant`` is the plant in any
+    namespace (the scenarios' own keys; tsm-launch writes each node's full name for rcl);
+    ``/tsm_plant``, ``/ns/tsm_plant``, ``/**/tsm_plant``, ``/*/tsm_plant`` match as rcl
+    matches them, and a section for another namespace is another graph's: not applied. A
+    key that matches several nodes (``/**``, ``/ns/**``) gives each parameter to every one
+    of them that has it (one that none has is refused)."""
+    out: dict[str, Any] = {}
+    prefix = '' if namespace == '/' else namespace
+    for key, values in raw.items():
+        if '/' not in key and '*' not in key:           # a bare name
+            out[key] = merge(out.get(key, {}), values)
+            continue
+        last = key.rstrip('/').rsplit('/', 1)[-1]
+        if last not in ('*', '**') and last not in NODES and last != 'tsm_sim':
+            raise ScenarioError(f'{path}: unknown node section {key!r}')
+        pattern = _pattern(key)
+        matched = [n for n in (*NODES, 'tsm_sim') if pattern.fullmatch(f'{prefix}/{n}')]
+        if last not in ('*', '**'):
+            for n in matched:
+                out[n] = merge(out.get(n, {}), values)
+            continue
+        for name, value in flatten(values).items():
+            nodes = [n for n in matched if n in NODES and name in _known(n)]
+            if not nodes and matched:
+                raise ScenarioError(f"{path}: {key}: parameter {name} is no node's")
+            for n in nodes:
+                out[n] = merge(flatten(out.get(n, {})), {name: value})
+    return out
 
 
 def merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
@@ -145,12 +176,13 @@ def merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any
 
 
 def load(name_or_path: str, *, overrides: Path | None = None,
-         values: Mapping[str, Mapping[str, Any]] | None = None, text: str | None = None) -> Scenario:
+         values: Mapping[str, Mapping[str, Any]] | None = None, text: str | None = None,
+         namespace: str = '/') -> Scenario:
     """Load a scenario by name (``experiment``) or by file path, with an optional override
     file and then optional override ``values`` ({node: {parameter: value}}, checked alike)."""
     path = Path(name_or_path)
     if text is not None:       # a scenario file's content, read elsewhere (a sweep's worker)
-        sections = _spread_wildcard(copy.deepcopy(_parse_yaml(text, path)), path)
+        sections = _sections(copy.deepcopy(_parse_yaml(text, path)), path, namespace)
     elif not path.suffix or name_or_path in available():
         path = scenario_dir() / f'{name_or_path}.yaml'
         if not path.is_file():
@@ -159,11 +191,11 @@ def load(name_or_path: str, *, overrides: Path | None = None,
     elif not path.is_file():
         raise ScenarioError(f'scenario file {path} does not exist')
     if text is None:
-        sections = _spread_wildcard(_read_yaml(path), path)
+        sections = _sections(_read_yaml(path), path, namespace)
     if overrides is not None:
         if not overrides.is_file():
             raise ScenarioError(f'parameter file {overrides} does not exist')
-        sections = merge(sections, _spread_wildcard(_read_yaml(overrides), overrides))
+        sections = merge(sections, _sections(_read_yaml(overrides), overrides, namespace))
     if values:
         sections = merge(sections, values)
     unknown = sorted(set(sections) - set(NODES) - {'tsm_sim'})
@@ -174,7 +206,8 @@ def load(name_or_path: str, *, overrides: Path | None = None,
                  for node, cls in NODES.items()}
         sim = build(SimParams, sections.get('tsm_sim', {}), prefix='tsm_sim.')
     except ParameterError as exc:
-        raise ScenarioError(f'{path.name}: {exc}') from None
+        where = path.name + (f' with {overrides.name}' if overrides is not None else '')
+        raise ScenarioError(f'{where}: {exc}') from None
     scenario = Scenario(name=path.stem, plant=built['tsm_plant'], estimator=built['tsm_estimator'],
                         controller=built['tsm_controller'], sim=sim,
                         node_parameters={n: sections.get(n, {}) for n in NODES})
@@ -187,22 +220,6 @@ def _known(node: str) -> set[str]:
     for cls, prefix in NODE_EXTRAS[node]:
         names |= {prefix + n for n, _ in iter_specs(cls)}
     return names
-
-
-def _spread_wildcard(sections: dict[str, Any], path: Path) -> dict[str, Any]:
-    """A ``/**`` section's values go to every node that has the parameter (under the
-    node's own section, which wins); one that no node has is refused."""
-    wild = sections.pop(WILDCARD, None)
-    if not wild:
-        return sections
-    out = dict(sections)
-    for key, value in flatten(wild).items():
-        nodes = [n for n in NODES if key in _known(n)]
-        if not nodes:
-            raise ScenarioError(f"{path.name}: {WILDCARD}: parameter {key} is no node's")
-        for n in nodes:
-            out[n] = merge({key: value}, flatten(out.get(n, {})))
-    return out
 
 
 def _core_part(node: str, section: dict) -> dict:

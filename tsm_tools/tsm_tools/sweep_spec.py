@@ -33,7 +33,7 @@ import numpy as np
 import yaml
 
 from tsm_msgs_py.params import flatten
-from tsm_tools.scenarios import NODES, Scenario, ScenarioError, _read_yaml, available, load, scenario_dir
+from tsm_tools.scenarios import NODES, Scenario, ScenarioError, available, load, read_sections, scenario_dir
 
 METRICS = ('mse_encoder', 'mse_truth', 'max_abs_error_encoder', 'max_abs_error_truth', 'rms_torque',
            'saturated_controller', 'saturated_plant', 'samples')
@@ -280,7 +280,7 @@ def _controller(key: str, raw: Any, base_dir: Path | None) -> dict[str, Any]:
     path = Path(str(values['params']))
     path = path if path.is_absolute() else base_dir / path
     try:
-        sections = _read_yaml(path)
+        sections = read_sections(path)
     except ScenarioError as exc:
         raise SpecError(f'{key}.params: {exc}') from None
     if set(sections) - {'tsm_controller'} or 'tsm_controller' not in sections:

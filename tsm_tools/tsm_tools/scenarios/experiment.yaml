@@ -2,14 +2,14 @@
 # Tilli-Montanari estimator at the paper's values, no external disturbance.
 # The paper's §IV gains, plus the robust-adaptive settings that keep the 100 Hz loop
 # stable (README, "Why the paper's gains go unstable at 100 Hz").
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     environment:
       A_d: 0.0
-tsm_estimator:
+/**/tsm_estimator:
   ros__parameters:
     kind: tilli
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping
     adaptive_backstepping:

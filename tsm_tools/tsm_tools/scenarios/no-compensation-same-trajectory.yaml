@@ -2,14 +2,14 @@
 # (y_r = 0.4·sin(0.4πt)): the same-trajectory baseline, so that the two compare sample
 # for sample. `no-compensation` is the paper's own Fig. 7 trajectory (0.3 rad).
 # Moderate hand-tuned gains; a high-gain PID does much better on this plant (README).
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     environment:
       A_d: 0.0
-tsm_estimator:
+/**/tsm_estimator:
   ros__parameters:
     kind: tilli
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: pid
     pid:

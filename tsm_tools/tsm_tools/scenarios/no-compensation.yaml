@@ -2,14 +2,14 @@
 # a PID on the joint encoder through the same 100 Hz sensor chain, no friction or
 # environment model. Moderate hand-tuned gains; a high-gain PID does much better on this
 # plant (README). `no-compensation-same-trajectory` is the same PID on the experiment's 0.4 rad.
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     environment:
       A_d: 0.0
-tsm_estimator:
+/**/tsm_estimator:
   ros__parameters:
     kind: tilli
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: pid
     reference:

@@ -1,7 +1,7 @@
 # The paper's experiment (§V) on the rig plant: elastic tendons with pretension, capstan
 # sheath friction with stick on reversal, motor friction and current loop
 # (docs/design.md §7). Controller and estimator as in the experiment scenario.
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     environment:
       A_d: 0.0
@@ -11,13 +11,13 @@ tsm_plant:
     motor:
       friction: true
       current_loop: true
-tsm_estimator:
+/**/tsm_estimator:
   ros__parameters:
     kind: tilli
     # The actuator turns as fast as the motor can (no-load 5800 rpm = 607 rad/s) in the
     # tendons' transients: the encoder-jump guard must allow that, not the joint's 50.
     max_speed: 610.0
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping
     # Bounds from the rig's physics (docs/design.md §7), not the rigid model's: m_hat in

@@ -1,6 +1,6 @@
 # The paper's "without any compensation" experiment (§V, Fig. 7: y_r = 0.3·sin(0.4πt))
 # on the rig plant: the PID of the no-compensation scenario on the joint encoder.
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     environment:
       A_d: 0.0
@@ -10,13 +10,13 @@ tsm_plant:
     motor:
       friction: true
       current_loop: true
-tsm_estimator:
+/**/tsm_estimator:
   ros__parameters:
     kind: tilli
     # The actuator turns as fast as the motor can (no-load 5800 rpm = 607 rad/s) in the
     # tendons' transients: the encoder-jump guard must allow that, not the joint's 50.
     max_speed: 610.0
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: pid
     reference:

@@ -1,10 +1,10 @@
 # The paper's first simulation (§IV, Fig. 2): §IV gains, controller at 1 kHz on true states,
 # sinusoidal disturbance T_d = 0.2·sin(0.2π·t).
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     period: 0.001
     substeps: 2
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping
     adaptive_backstepping:

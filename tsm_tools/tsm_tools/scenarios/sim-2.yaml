@@ -1,9 +1,9 @@
 # The paper's second simulation (§IV, Fig. 3): as sim-1 with sigma_1 = sigma_2 = sigma_3 = 0.1.
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     period: 0.001
     substeps: 2
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping
     adaptive_backstepping:

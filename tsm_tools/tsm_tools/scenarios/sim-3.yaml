@@ -1,9 +1,9 @@
 # The paper's third simulation (§IV, Fig. 4): as sim-1 with the smaller gains.
-tsm_plant:
+/**/tsm_plant:
   ros__parameters:
     period: 0.001
     substeps: 2
-tsm_controller:
+/**/tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping
     adaptive_backstepping:
