@@ -22,7 +22,7 @@ from tsm_tools.recorder_node import RecorderNode  # noqa: E402
 
 NODES = {'controller': ControllerNode, 'estimator': EstimatorNode, 'plant': PlantNode,
          'recorder': RecorderNode}
-GENERIC = {'use_sim_time', 'start_type_description_service', 'peers', 'topics'}  # rclpy's own, and lists
+GENERIC = {'use_sim_time', 'start_type_description_service', 'peers', 'topics', 'final_topics'}  # rclpy's own, and lists
 
 
 @pytest.fixture(scope='module')
