@@ -109,7 +109,7 @@ def test_the_launch_files_are_installed_and_describe_the_graph(workspace, tmp_pa
     spec.loader.exec_module(module)
     desc = module.generate_launch_description()
     args = {e.name: e.default_value for e in desc.entities if hasattr(e, 'default_value')}
-    assert set(args) == {'scenario', 'namespace', 'mode', 'duration', 'seed', 'params', 'bag'}
+    assert set(args) == {'scenario', 'namespace', 'mode', 'duration', 'seed', 'params', 'bag', 'unsigned'}
     assert args['mode'] == ('realtime' if shape == 'loop' else 'lockstep')
     context = {**args, 'namespace': '/left', 'bag': str(tmp_path / 'bag'), 'duration': '2'}
     nodes = [n.kwargs for n in next(e for e in desc.entities if hasattr(e, 'function')).function(context)]
