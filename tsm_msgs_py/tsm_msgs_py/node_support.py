@@ -198,12 +198,14 @@ class ReadyGate:
         roles = self.peers.roles
         if not self.announced:
             for topic, pub in self.publishers.items():
-                if topic not in _EVENTS and pub.get_subscription_count() < contract.subscribers_of(topic, roles):
-                    return f'the readers of {topic} ({pub.get_subscription_count()} of ' \
-                           f'{contract.subscribers_of(topic, roles)})'
+                want = contract.subscribers_of(topic, roles)
+                if topic not in _EVENTS and pub.get_subscription_count() < want:
+                    readers = ', '.join(r for r in roles if topic in contract.SUBSCRIBES[r])
+                    return f'{readers} to read {pub.topic_name} ({pub.get_subscription_count()} of {want} there)'
             for topic, sub in self.subscriptions.items():
                 if sub.get_publisher_count() < contract.publishers_of(topic, roles):
-                    return f'the publisher of {topic}'
+                    writers = ', '.join(r for r in roles if topic in contract.PUBLISHES[r])
+                    return f'{writers} to publish {sub.topic_name}'
         absent = [r for r in roles if r not in self.heard]
         return 'peers ' + ', '.join(absent) + ' to announce themselves on ' + contract.READY
 

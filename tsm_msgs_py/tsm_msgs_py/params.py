@@ -39,11 +39,17 @@ class Range:
         return True
 
     def describe(self) -> str:
-        lo = None if self.low is None else f"{'>' if self.low_open else '>='} {self.low:g}"
-        hi = None if self.high is None else f"{'<' if self.high_open else '<='} {self.high:g}"
+        """The bounds in words ('' when there are none)."""
+        lo = None if self.low is None else f"{'>' if self.low_open else '>='} {_bound(self.low)}"
+        hi = None if self.high is None else f"{'<' if self.high_open else '<='} {_bound(self.high)}"
         if lo and hi:
             return f"{lo} and {hi}"
-        return lo or hi or 'any finite value'
+        return lo or hi or ''
+
+
+def _bound(v: float) -> str:
+    """A bound as a reader writes it: 2147483647, not 2.14748e+09."""
+    return str(int(v)) if float(v).is_integer() and abs(v) < 1e16 else f'{v:g}'
 
 
 def spec(default: Any, *, doc: str, low: float | None = None, high: float | None = None,
@@ -80,7 +86,7 @@ def describe_field(f: dataclasses.Field) -> str:
         choices = f.metadata['choices']
         return 'one of ' + ', '.join(choices) if choices else 'a string'
     word = 'an integer' if kind is int else 'a finite number'
-    return f"{word} {f.metadata['range'].describe()}"
+    return f"{word} {f.metadata['range'].describe()}".rstrip()
 
 
 def check_value(name: str, f: dataclasses.Field, value: Any) -> Any:
