@@ -331,64 +331,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         bar = _Progress(enabled=progress, duration=duration)
         if external:
             failed, stalled = _watch_external(graph, bar, duration, start_timeout, grace, t_start, namespace)
-            raise _Done
-        plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
-        died_at = None
-        while True:
-            bad = graph.dead()
-            if bad is not None and failed is None:
-                # Let the others react (watchdog, command time-out) for a moment, so the bag
-                # shows what the safety layer did, then stop everything.
-                failed, died_at = bad, time.monotonic()
-            if failed is not None:
-                if time.monotonic() - died_at >= grace or plant.proc.poll() is not None:
-                    break
-                time.sleep(0.05)
-                continue
-            if plant.proc.poll() == 0 and recorder.proc.poll() == 0:
-                break
-            if plant.proc.poll() == 0 and recorder.proc.poll() is None:
-                # The plant is done; the recorder finalizes once it holds every sample. Wait
-                # as long as it is still writing (a loaded machine), and 10 s past that.
-                last_size, last_change = -1, time.monotonic()
-                while recorder.proc.poll() is None and time.monotonic() - last_change < 10.0:
-                    size = sum(f.stat().st_size for f in bag.glob('*.mcap'))
-                    if size != last_size:
-                        last_size, last_change = size, time.monotonic()
-                    time.sleep(0.05)
-                if recorder.proc.poll() is None:
-                    graph.stop([c.RECORDER])
-                    raise RunFailed('tsm_recorder did not receive every sample (nothing new for 10 s '
-                                    f'after the end); {bag_state(bag)}\n{recorder.tail()}')
-                continue
-            if recorder.proc.poll() == 0 and plant.proc.poll() is None:
-                # The recorder holds the final sample of every topic: the plant is closing,
-                # waiting at most ACK_TIMEOUT_FINISHED for its last acknowledgements.
-                try:
-                    plant.proc.wait(timeout=c.ACK_TIMEOUT_FINISHED + 5.0)
-                except subprocess.TimeoutExpired:
-                    failed, died_at = plant, time.monotonic()
-                continue
-            # The estimator and controller exit when the plant announces the end of the run
-            # (contract.RUN_FINISHED, after its "run finished" line); before it, they quit early.
-            quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER)
-                          if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None
-                          and not graph.report]
-            if quit_early:      # the plant's line may still be in the pipe: a moment for it
-                until = time.monotonic() + 3.0
-                while not graph.report and time.monotonic() < until:
-                    time.sleep(0.02)
-            if quit_early and not graph.report:
-                failed, died_at = quit_early[0], time.monotonic()
-                continue
-            k, n, wall = graph.progress
-            if k == 0 and time.monotonic() - t_start > start_timeout:
-                raise RunFailed(f'the graph did not start within {start_timeout:g} s '
-                                f'(nodes never all ready)\n{plant.tail()}')
-            bar.update(k * scenario.plant.period, wall)
-            time.sleep(0.05)
-    except _Done:
-        pass
+        else:
+            failed = _watch_simulated(graph, bar, bag, scenario.plant.period, start_timeout, grace, t_start)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -433,8 +377,66 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
                      plant_report=graph.report)
 
 
-class _Done(Exception):
-    """The external run's watch ended (its outcome is in ``failed``)."""
+def _watch_simulated(graph: 'Graph', bar, bag: Path, period: float, start_timeout: float, grace: float,
+                     t_start: float) -> 'NodeProcess | None':
+    """Watch a run with the simulated plant until it and the recorder are done: the node
+    that failed, if one did."""
+    failed: NodeProcess | None = None
+    plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
+    died_at = None
+    while True:
+        bad = graph.dead()
+        if bad is not None and failed is None:
+            # Let the others react (watchdog, command time-out) for a moment, so the bag
+            # shows what the safety layer did, then stop everything.
+            failed, died_at = bad, time.monotonic()
+        if failed is not None:
+            if time.monotonic() - died_at >= grace or plant.proc.poll() is not None:
+                return failed
+            time.sleep(0.05)
+            continue
+        if plant.proc.poll() == 0 and recorder.proc.poll() == 0:
+            return failed
+        if plant.proc.poll() == 0 and recorder.proc.poll() is None:
+            # The plant is done; the recorder finalizes once it holds every sample. Wait
+            # as long as it is still writing (a loaded machine), and 10 s past that.
+            last_size, last_change = -1, time.monotonic()
+            while recorder.proc.poll() is None and time.monotonic() - last_change < 10.0:
+                size = sum(f.stat().st_size for f in bag.glob('*.mcap'))
+                if size != last_size:
+                    last_size, last_change = size, time.monotonic()
+                time.sleep(0.05)
+            if recorder.proc.poll() is None:
+                graph.stop([c.RECORDER])
+                raise RunFailed('tsm_recorder did not receive every sample (nothing new for 10 s '
+                                f'after the end); {bag_state(bag)}\n{recorder.tail()}')
+            continue
+        if recorder.proc.poll() == 0 and plant.proc.poll() is None:
+            # The recorder holds the final sample of every topic: the plant is closing,
+            # waiting at most ACK_TIMEOUT_FINISHED for its last acknowledgements.
+            try:
+                plant.proc.wait(timeout=c.ACK_TIMEOUT_FINISHED + 5.0)
+            except subprocess.TimeoutExpired:
+                failed, died_at = plant, time.monotonic()
+            continue
+        # The estimator and controller exit when the plant announces the end of the run
+        # (contract.RUN_FINISHED, after its "run finished" line); before it, they quit early.
+        quit_early = [graph.nodes[r] for r in (c.ESTIMATOR, c.CONTROLLER)
+                      if graph.nodes[r].proc.poll() == 0 and plant.proc.poll() is None
+                      and not graph.report]
+        if quit_early:      # the plant's line may still be in the pipe: a moment for it
+            until = time.monotonic() + 3.0
+            while not graph.report and time.monotonic() < until:
+                time.sleep(0.02)
+        if quit_early and not graph.report:
+            failed, died_at = quit_early[0], time.monotonic()
+            continue
+        k, n, wall = graph.progress
+        if k == 0 and time.monotonic() - t_start > start_timeout:
+            raise RunFailed(f'the graph did not start within {start_timeout:g} s '
+                            f'(nodes never all ready)\n{plant.tail()}')
+        bar.update(k * period, wall)
+        time.sleep(0.05)
 
 
 def _watch_external(graph: 'Graph', bar, duration: float, start_timeout: float, grace: float,

@@ -23,7 +23,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.cli import CliError, run
@@ -41,26 +41,25 @@ def run_batch(job: Job, trials: Sequence[Trial]) -> dict[str, Any]:
     """Run one batch (in a worker): rows in trial order, and the compute time it took."""
     from tsm_tools.simulator import simulate_batch
     t0 = time.perf_counter()
-    spec = job
     scenarios, rows = [], []
     for t in trials:
         row = {'trial': t.trial, 'controller': t.controller, 'seed': t.seed, **dict(t.point)}
         try:
-            scenarios.append(spec.scenario_for(t))
+            scenarios.append(job.scenario_for(t))
             rows.append(row)
         except (ScenarioError, ParameterError) as exc:   # a combination the specs refuse: a row
             rows.append({**row, 'status': 'fault', 'reason': str(exc).splitlines()[0]})
             scenarios.append(None)
     runnable = [s for s in scenarios if s is not None]
-    results = iter(simulate_batch(runnable, duration=spec.duration) if runnable else [])
+    results = iter(simulate_batch(runnable, duration=job.duration) if runnable else [])
     for row, s in zip(rows, scenarios):
         if s is None:
-            row.update({m: None for m in spec.metrics})
+            row.update({m: None for m in job.metrics})
             continue
         r = next(results)
         row['status'] = r.status
         row['reason'] = '' if r.status == 'ok' else _reason(r)
-        row.update({m: getattr(r, m) for m in spec.metrics})
+        row.update({m: getattr(r, m) for m in job.metrics})
     return {'rows': rows, 'compute_s': time.perf_counter() - t0}
 
 
@@ -243,14 +242,16 @@ def _local(n: int):
                         dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
 
 
-def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True) -> dict[str, float]:
-    """Run every batch without a file; write each as it finishes. Returns timings."""
+def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True,
+            done: set[int] | None = None) -> dict[str, float]:
+    """Run every batch without a file (``done``: what prepare() found, checked; else they
+    are checked here); write each as it finishes. Returns timings."""
     from distributed import as_completed
     batches = spec.batches()
-    done = done_batches(out, spec)
+    done = done_batches(out, spec) if done is None else done
     todo = [(i, b) for i, b in enumerate(batches) if i not in done]
     total = len(spec)
-    finished = sum(len(batches[i]) for i in done if i < len(batches))
+    finished = sum(len(batches[i]) for i in done)
     bar = _bar(total, finished, progress)
     t0, compute = time.perf_counter(), 0.0
     job = spec.job()
@@ -290,8 +291,7 @@ def sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None, workers: 
     prepare(out, spec, resume, create=False)
     client, cluster = connect(scheduler, workers)
     try:
-        prepare(out, spec, resume)
-        return execute(spec, out, client, progress=progress)
+        return execute(spec, out, client, progress=progress, done=prepare(out, spec, resume))
     finally:
         client.close()
         if cluster is not None:
@@ -331,8 +331,7 @@ def _run(args: argparse.Namespace) -> int:
           + (f'; {len(done)} batches already done' if done else ''), file=sys.stderr)
     client, cluster = connect(args.scheduler, args.workers)
     try:
-        prepare(out, spec, args.resume)
-        timing = execute(spec, out, client, progress=not args.no_progress)
+        timing = execute(spec, out, client, progress=not args.no_progress, done=prepare(out, spec, args.resume))
     except KeyboardInterrupt:
         left = n_batches - len(done_batches(out))
         print(f'{PROG}: error: interrupted: {left} of {n_batches} batches not done; '
