@@ -33,8 +33,8 @@ bench: $(STAMP)
 TABLE := bags/table
 table: $(STAMP)
 	rm -rf $(TABLE) $(TABLE)-figures
-	$(VENV)/bin/tsm-launch --scenario experiment --seed 1 --trials 5 --bag $(TABLE) --no-progress
-	$(VENV)/bin/tsm-launch --scenario experiment-varied --seed 1 --trials 5 --bag $(TABLE) --no-progress
+	$(VENV)/bin/tsm-launch --scenario experiment --seed 1 --trials 5 --bag-dir $(TABLE) --no-progress
+	$(VENV)/bin/tsm-launch --scenario experiment-varied --seed 1 --trials 5 --bag-dir $(TABLE) --no-progress
 	$(VENV)/bin/tsm-launch --scenario no-compensation --seed 1 --bag $(TABLE)/no-compensation-s1 --no-progress
 	$(VENV)/bin/tsm-analyze $(TABLE)/* --check tsm_tools/tsm_tools/limits/paper.yaml --plot $(TABLE)-figures
 

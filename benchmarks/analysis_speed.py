@@ -22,7 +22,7 @@ import numpy as np
 
 from tsm_tools.bag import BagError
 from tsm_tools.cli import CliError, run
-from tsm_tools.launch import RunFailed, run_graph
+from tsm_tools.graph_runner import RunFailed, run_graph
 from tsm_tools.scenarios import load
 
 

@@ -49,7 +49,7 @@ def role_main(role: str, steps: int, work_us: float = 0.0) -> None:
 
     from tsm_msgs_py import contract as c
     from tsm_msgs_py.cdr import encode_clock, encode_joint_state, stamp_ns
-    from tsm_msgs_py.node_support import make_executor
+    from tsm_msgs_py.executors import make_executor
 
     rclpy.init()
     sim_time = [Parameter('use_sim_time', value=True)] if role in ('estimator', 'controller') else []

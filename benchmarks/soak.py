@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-import tsm_tools.launch as launch
+import tsm_tools.graph_runner as launch
 from tsm_tools.bag import BagError, tracking
 from tsm_tools.cli import run
 from tsm_tools.scenarios import load

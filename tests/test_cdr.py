@@ -119,7 +119,8 @@ class _Pub:
 
 @pytest.fixture
 def guarded():
-    from tsm_msgs_py.node_support import EventLog, InputGuard
+    from tsm_msgs_py.diagnostics import EventLog
+    from tsm_msgs_py.guard import InputGuard
     node, pub = _Node(), _Pub()
     return InputGuard(node, 'command', c.COMMAND, EventLog(node, pub)), node, pub
 
@@ -156,7 +157,8 @@ def test_input_guard_read_returns_fields_or_counts_the_defect(guarded):
 
 def test_input_guard_with_a_key_takes_only_signed_messages():
     from tsm_msgs_py import trust
-    from tsm_msgs_py.node_support import EventLog, InputGuard
+    from tsm_msgs_py.diagnostics import EventLog
+    from tsm_msgs_py.guard import InputGuard
     node, pub = _Node(), _Pub()
     key = bytes(range(32))
     guard = InputGuard(node, 'command', c.COMMAND, EventLog(node, pub), key)
@@ -172,7 +174,7 @@ def test_input_guard_with_a_key_takes_only_signed_messages():
 
 
 def test_event_log_stamps_in_order():
-    from tsm_msgs_py.node_support import EventLog
+    from tsm_msgs_py.diagnostics import EventLog
     node, pub = _Node(), _Pub()
     log = EventLog(node, pub)
     for ns in (50, 20, 70):

@@ -12,8 +12,8 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from std_msgs.msg import Int32  # noqa: E402
 
 from tsm_msgs_py import contract as c  # noqa: E402
-from tsm_msgs_py.node_support import DrainingExecutor  # noqa: E402
-from tsm_tools.launch import Domain  # noqa: E402
+from tsm_msgs_py.executors import DrainingExecutor  # noqa: E402
+from tsm_tools.domains import Domain  # noqa: E402
 
 
 @pytest.fixture

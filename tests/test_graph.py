@@ -13,7 +13,7 @@ import yaml
 from graph_helpers import BIN, kill_node, reap, run_until, tsm
 from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import iter_raw, read_series, tracking
-from tsm_tools.launch import run_graph
+from tsm_tools.graph_runner import run_graph
 from tsm_tools.scenarios import load
 from tsm_tools.simulator import simulate
 

@@ -14,7 +14,7 @@ import pytest
 
 from tsm_msgs_py import contract as c
 from tsm_tools.bag import custom_data, iter_raw, metadata
-from tsm_tools.launch import Domain
+from tsm_tools.domains import Domain
 from tsm_tools.scenarios import ScenarioError, load
 from tsm_tools.simulator import simulate
 

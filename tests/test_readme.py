@@ -172,7 +172,7 @@ def test_the_multisine_range():
 
 
 def test_the_bag_folder_name_in_bags_readme():
-    from tsm_tools.launch import default_bag
+    from tsm_tools.run_config import default_bag
     text = (Path(__file__).resolve().parents[1] / 'bags' / 'README.md').read_text()
     name = default_bag('experiment', 3).name
     assert re.fullmatch(r'experiment-s3-\d{8}-\d{6}', name)

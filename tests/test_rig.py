@@ -16,7 +16,7 @@ import numpy as np
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_tools.bag import iter_raw, metadata, tracking
-from tsm_tools.launch import Domain
+from tsm_tools.domains import Domain
 
 BIN = Path(sys.executable).parent
 HERE = Path(__file__).resolve().parent

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from tsm_msgs_py import contract as c
-from tsm_tools.launch import node_parameters
+from tsm_tools.run_config import RunConfig
 from tsm_tools.ros2_launch import graph_nodes
 from tsm_tools.scenarios import load
 
@@ -18,7 +18,7 @@ def test_the_graph_gets_the_parameters_tsm_launch_gives(tmp_path):
                                   'duration': '5'}, work=tmp_path)
     got = yaml.safe_load(Path(nodes[0].parameters).read_text())
     s = load('rig-experiment').with_seed(3)
-    want = node_parameters(s, mode='lockstep', duration=5.0, bag=(tmp_path / 'b').resolve(), extra={})
+    want = RunConfig(s, mode='lockstep', duration=5.0, bag=(tmp_path / 'b').resolve()).parameter_file()
     for section in want:
         meta = got[section]['ros__parameters'].pop('metadata', None)
         want[section]['ros__parameters'].pop('metadata', None)

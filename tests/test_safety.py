@@ -11,7 +11,7 @@ import numpy as np
 from graph_helpers import hold_node_then_stop, kill_node, run_beside, run_until, shared_domain_env
 from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import read_series
-from tsm_tools.launch import run_graph
+from tsm_tools.graph_runner import run_graph
 from tsm_tools.scenarios import load
 
 HERE = Path(__file__).parent

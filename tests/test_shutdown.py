@@ -109,7 +109,7 @@ def _alive(pids) -> list[int]:
 
 def _free(domain: int) -> bool:
     import fcntl
-    from tsm_tools.launch import LOCK_DIR
+    from tsm_tools.domains import LOCK_DIR
     with open(LOCK_DIR / f'{domain}.lock', 'w') as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -3,6 +3,7 @@ in one line, with a non-zero exit, before any process starts."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -57,11 +58,16 @@ def test_yaml_exponent_floats_are_numbers_as_rcl_reads_them(tmp_path):
     (['--bag', '{file}/bag'], 'is not a directory'),
     (['--bag', '{file}'], 'exists already'),
     (['--params', '{typo}'], "unknown key 'ros__parameter'"),
+    (['--bag', '{dir}/one', '--trials', '2'], 'with --trials 2 give --bag-dir'),
+    (['--bag', '{dir}/one', '--bag-dir', '{dir}'], 'give one of them'),
+    (['--bag-dir', '{file}', '--trials', '2'], 'is not a directory'),
+    (['--bag-dir', '{dir}', '--trials', '2', '--seed', '4'], 'experiment-s5 exists already'),
 ])
 def test_launch_refuses_bad_arguments_before_starting_anything(tmp_path, args, match):
     plain = write(tmp_path / 'plain-file', 'x')
     typo = write(tmp_path / 'typo.yaml', 'tsm_plant:\n  ros__parameter:\n    u_max: 0.01\n')
-    args = [a.format(file=plain, typo=typo) for a in args]
+    (tmp_path / 'runs' / 'experiment-s5').mkdir(parents=True)     # a bag of an earlier run
+    args = [a.format(file=plain, typo=typo, dir=tmp_path / 'runs') for a in args]
     r = tsm('tsm-launch', '--scenario', 'experiment', '--no-progress', *args, cwd=tmp_path, timeout=60)
     assert r.returncode == 2, r.stdout + r.stderr
     lines = r.stderr.strip().splitlines()
@@ -69,3 +75,21 @@ def test_launch_refuses_bad_arguments_before_starting_anything(tmp_path, args, m
     assert match in lines[0]
     assert r.stdout == ''                       # nothing ran
     assert not (tmp_path / 'bags').exists()     # and nothing was recorded
+
+
+@pytest.mark.parametrize('text,where', [
+    ('tsm_controller:\n  ros__parameters:\n    kind: foo\n', "p.yaml (over experiment.yaml): parameter tsm_controller.kind"),
+    ('tsm_controller:\n  ros__parameters:\n    u_max: 1.0\n', 'p.yaml (over experiment.yaml): unknown parameter'),
+    ('tsm_plant:\n  ros__parameters:\n    u_max: 0.5\n', None),
+])
+def test_an_error_names_the_file_that_set_the_value(tmp_path, text, where):
+    if where is None:
+        assert load('experiment', overrides=write(tmp_path / 'p.yaml', text)).plant.u_max == 0.5
+        return
+    with pytest.raises(ScenarioError, match=re.escape(where)):
+        load('experiment', overrides=write(tmp_path / 'p.yaml', text))
+    with pytest.raises(ScenarioError, match=re.escape('the values given (over experiment.yaml): parameter tsm_plant.u_max')):
+        load('experiment', values={'tsm_plant': {'u_max': -1.0}})
+    bad = write(tmp_path / 'broken.yaml', 'tsm_plant:\n  ros__parameters:\n    u_max: -1.0\n')
+    with pytest.raises(ScenarioError, match=re.escape('broken.yaml: parameter tsm_plant.u_max')):
+        load(str(bad), overrides=write(tmp_path / 'p.yaml', text))

@@ -18,7 +18,7 @@ from graph_helpers import BIN, run_beside, shared_domain_env
 from tsm_msgs_py import contract as c, trust
 from tsm_msgs_py.cdr import decode_joint_state, encode_joint_state
 from tsm_tools.bag import read_series
-from tsm_tools.launch import run_graph
+from tsm_tools.graph_runner import run_graph
 from tsm_tools.scenarios import load
 
 HERE = Path(__file__).parent
@@ -159,7 +159,7 @@ def test_future_stamped_messages_in_realtime_are_never_applied(tmp_path, signed_
 
 
 def test_plausible_clock_ignores_jumps_no_plant_makes():
-    from tsm_msgs_py.node_support import PlausibleClock
+    from tsm_msgs_py.stamps import PlausibleClock
     clock = PlausibleClock(10_000_000)
     assert clock.update(10_000_000) and clock.ns == 10_000_000
     assert not clock.update(900 * 10**9) and clock.ns == 10_000_000     # foreign
@@ -170,7 +170,7 @@ def test_plausible_clock_ignores_jumps_no_plant_makes():
 
 
 def test_stamp_horizon_is_the_lead_past_the_newest_known_time():
-    from tsm_msgs_py.node_support import stamp_horizon
+    from tsm_msgs_py.stamps import stamp_horizon
     lead = c.STAMP_LEAD * 10_000_000
     assert stamp_horizon(None, 0, 10_000_000) == lead                   # sim time starts at 0
     assert stamp_horizon(5 * 10**9, 0, 10_000_000) == 5 * 10**9 + lead
@@ -179,7 +179,7 @@ def test_stamp_horizon_is_the_lead_past_the_newest_known_time():
 
 def test_a_real_jump_is_followed_and_a_foreign_stream_beside_the_real_one_is_not(monkeypatch):
     import time as _time
-    from tsm_msgs_py.node_support import JumpFollower, PlausibleClock
+    from tsm_msgs_py.stamps import JumpFollower, PlausibleClock
     now = [100.0]
     monkeypatch.setattr(_time, 'monotonic', lambda: now[0])
     T = 10_000_000

@@ -25,9 +25,12 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_model.estimators import Estimate
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import (usage, 
-    EventLog, InputGuard, ParameterGroup, PlausibleClock, ReadyGate, Signer, TsmNode,
-    declare_peers, main_for, run_key, stamp_horizon, wall_extrapolated)
+from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.guard import InputGuard, run_key, Signer
+from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
+from tsm_msgs_py.node_support import main_for, TsmNode
+from tsm_msgs_py.ready import ReadyGate
+from tsm_msgs_py.stamps import PlausibleClock, stamp_horizon, wall_extrapolated
 from tsm_controller.watchdog import WatchdogParams
 
 

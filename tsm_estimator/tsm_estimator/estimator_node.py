@@ -13,9 +13,12 @@ from sensor_msgs.msg import JointState
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_model.rig import encoder_resolution
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.node_support import (usage, 
-    EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode,
-    declare_peers, main_for, run_key, stamp_horizon, wall_extrapolated)
+from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.guard import InputGuard, run_key, Signer
+from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
+from tsm_msgs_py.node_support import main_for, TsmNode
+from tsm_msgs_py.ready import ReadyGate
+from tsm_msgs_py.stamps import stamp_horizon, wall_extrapolated
 
 
 class EstimatorNode(TsmNode):

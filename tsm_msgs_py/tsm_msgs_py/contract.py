@@ -47,15 +47,11 @@ DIAGNOSTICS = '/diagnostics'
 # so a recorder slowed down by a loaded machine never falls out of the QoS history.
 RECORDER_PROGRESS = '/tsm/recorder/progress'
 RECORDER_LEAD = 300
-# Seconds a node waits at exit for its readers' acknowledgements, all its topics together
-# (a sample not yet acknowledged is lost with its publisher). Stopped by a signal or
-# failed: below tsm-launch's 10 s grace, as a peer may be dead. Finished cleanly: the
-# recorder may still be taking the last samples in; tsm-launch waits longer than this.
 # Environment variable naming the pid of the process that started a node (tsm-launch):
 # the node takes SIGTERM when that process dies, so no node outlives its run.
 PARENT_ENV = 'TSM_PARENT_PID'
 # How far past the newest sim time it knows a node accepts an input stamp [periods]
-# (node_support.stamp_horizon): a sample comes every period, so one stamped much later
+# (stamps.stamp_horizon): a sample comes every period, so one stamped much later
 # is not from this run's plant.
 STAMP_LEAD = 100
 # A real jump (a node started late, a stall longer than the lead, a replay with a hole)
@@ -64,6 +60,10 @@ STAMP_LEAD = 100
 # of wall time. A foreign stream beside the real one never gets there: every accepted
 # real input starts the count again.
 STAMP_RESYNC = 10
+# Seconds a node waits at exit for its readers' acknowledgements, all its topics together
+# (a sample not yet acknowledged is lost with its publisher). Stopped by a signal or
+# failed: below tsm-launch's 10 s grace, as a peer may be dead. Finished cleanly: the
+# recorder may still be taking the last samples in; tsm-launch waits longer than this.
 ACK_TIMEOUT_STOPPED = 5.0
 ACK_TIMEOUT_FINISHED = 20.0
 
@@ -133,6 +133,51 @@ SUBSCRIBES = {
 }
 READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
 RUN_FINISHED = 'plant:finished'   # on READY, by the plant after its last sample: the others exit
+
+# The launcher's status channel. Not a topic: what a node started by tsm-launch tells the
+# launcher. The launcher passes the write end of a pipe in STATUS_FD_ENV; a node writes
+# one JSON object per line, {"node": NAME, "event": EVENT, FIELD: VALUE...}, each under
+# PIPE_BUF bytes so that the lines of several nodes never interleave. A node without the
+# variable (started by hand, by ros2 launch) writes none; the ROS logger says the same.
+STATUS_FD_ENV = 'TSM_STATUS_FD'
+STATUS_EVENTS: dict[str, tuple[str, ...]] = {
+    # plant: sample k of n published (n 0: until stopped), wall seconds since the start
+    'progress': ('sample', 'samples', 'wall_s'),
+    # plant: the last sample integrated; summary is the line it logs
+    'finished': ('samples', 'wall_s', 'saturations', 'summary'),
+    # recorder: every awaited topic holds all samples up to stamp_ns
+    'recorded': ('stamp_ns',),
+    # recorder, at close: messages refused (not signed with the run's key, or stamped
+    # past its last sample)
+    'refused': ('count',),
+}
+STATUS_LINE_MAX = 4096
+
+
+def status_line(node: str, event: str, **fields: Any) -> bytes:
+    """One line of the status channel; refuses an event or fields the contract does not name."""
+    import json
+    if event not in STATUS_EVENTS or set(fields) != set(STATUS_EVENTS[event]):
+        raise ContractError('status', f'status {event!r} with {sorted(fields)} is not in the contract')
+    line = (json.dumps({'node': node, 'event': event, **fields}, allow_nan=False) + '\n').encode()
+    if len(line) > STATUS_LINE_MAX:
+        raise ContractError('status', f'status line of {len(line)} bytes is over {STATUS_LINE_MAX}')
+    return line
+
+
+def parse_status(line: str | bytes) -> tuple[str, str, dict[str, Any]]:
+    """(node, event, fields) of a status line; ContractError for anything else."""
+    import json
+    try:
+        obj = json.loads(line)
+    except ValueError:
+        obj = None
+    if not isinstance(obj, dict) or not isinstance(obj.get('node'), str):
+        raise ContractError('status', f'not a status line: {str(line)[:80]!r}')
+    node, event = obj.pop('node'), obj.pop('event', None)
+    if event not in STATUS_EVENTS or set(obj) != set(STATUS_EVENTS[event]):
+        raise ContractError('status', f'status {event!r} with {sorted(obj)} is not in the contract')
+    return node, event, obj
 
 
 # Namespaces. The names above are the contract's names, as a graph in the root namespace

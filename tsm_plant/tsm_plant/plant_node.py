@@ -24,8 +24,11 @@ from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.cdr import encode_clock
-from tsm_msgs_py.node_support import (usage, 
-    EventLog, InputGuard, ParameterGroup, ReadyGate, Signer, TsmNode, declare_peers, main_for, run_key)
+from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.guard import InputGuard, run_key, Signer
+from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
+from tsm_msgs_py.node_support import main_for, TsmNode
+from tsm_msgs_py.ready import ReadyGate
 from tsm_plant.plant import PlantFault, PlantParams, TsmPlant
 from tsm_plant.run_params import PlantRunParams
 
@@ -111,7 +114,14 @@ class PlantNode(TsmNode):
         self.sent_at = time.monotonic()
         every = self.run.progress_every
         if every and k % every == 0:
-            print(f'progress {k} {self.samples} {time.monotonic() - self.t0:.3f}', flush=True)
+            wall = time.monotonic() - self.t0
+            if self.status.enabled:
+                self.status.send('progress', sample=k, samples=self.samples, wall_s=round(wall, 3))
+            else:
+                of = f' of {self.samples * self.params.period:g} s' if self.samples else ''
+                self.get_logger().info(f't = {ns / 1e9:.2f} s{of} ({k * self.params.period / wall:.1f}x real '
+                                       'time)' if wall > 0 else f't = {ns / 1e9:.2f} s{of}',
+                                       throttle_duration_sec=10.0)
 
     def advance(self, u: float) -> None:
         try:
@@ -209,7 +219,9 @@ class PlantNode(TsmNode):
             line += (f', late commands {self.late}/{self.plant.step_index}'
                      f', latency p50 {p(0.5):.2f} ms p99 {p(0.99):.2f} ms'
                      f' (mean {statistics.fmean(lat) if lat else float("nan"):.2f} ms)')
-        print(line, flush=True)
+        self.get_logger().info(line)
+        self.status.send('finished', samples=self.plant.step_index, wall_s=round(wall, 3),
+                         saturations=self.plant.saturations, summary=line)
 
 
 def main(args: list[str] | None = None) -> int:

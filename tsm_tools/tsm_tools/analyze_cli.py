@@ -34,10 +34,11 @@ def _parser() -> argparse.ArgumentParser:
 def _bounds(bag: Path) -> dict[str, tuple[float, float]]:
     """The adaptive law's projection bounds in the run's parameters (none if not projected)."""
     from tsm_controller.config import ControllerConfig
-    from tsm_msgs_py.params import ParameterError, build, flatten
+    from tsm_msgs_py.params import ParameterError, build
+    from tsm_tools.scenarios import core_part
     try:
         params = json.loads(custom_data(bag).get('parameters', '{}')).get('tsm_controller', {})
-        ab = build(ControllerConfig, flatten(params)).adaptive_backstepping
+        ab = build(ControllerConfig, core_part('tsm_controller', params)).adaptive_backstepping
     except (ValueError, AttributeError, ParameterError):
         return {}
     return {'m_hat': (ab.m_min, ab.m_max), 'D_hat': (0.0, ab.D_max)} if ab.projection else {}

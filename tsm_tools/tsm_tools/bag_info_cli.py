@@ -54,9 +54,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f'duration:   {duration:.3f} s (sim time {first / 1e9 if first is not None else 0:.3f} .. '
               f'{last / 1e9 if last is not None else 0:.3f} s)')
         print(f'messages:   {total}')
-        for key in ('scenario', 'controller', 'estimator', 'seed', 'mode', 'duration_s', 'parameter_digest'):
+        for key in ('scenario', 'plant', 'controller', 'estimator', 'seed', 'mode', 'duration_s', 'run_complete',
+                    'parameter_digest'):
             if key in custom:
-                print(f'{key + ":":12s}{custom[key]}')
+                print(f'{key + ":":12s}{custom[key]}' if len(key) < 11 else f'{key}: {custom[key]}')
         print('topics:')
         width = max((len(r[0]) for r in rows), default=10)
         for topic, typ, n, rate in rows:

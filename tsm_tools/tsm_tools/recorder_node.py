@@ -18,8 +18,10 @@ from rosbags.typesys import Stores, get_typestore
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.cdr import stamp_ns
-from tsm_msgs_py.node_support import (usage, 
-    ParameterGroup, ReadyGate, TsmNode, declare_peers, declare_string_list, main_for, run_key)
+from tsm_msgs_py.guard import run_key
+from tsm_msgs_py.node_params import declare_peers, declare_string_list, ParameterGroup, usage
+from tsm_msgs_py.node_support import main_for, TsmNode
+from tsm_msgs_py.ready import ReadyGate
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter, rosbag2_qos
 
@@ -132,7 +134,7 @@ class RecorderNode(TsmNode):
                     if done - self.progress_ns >= 50 * 10_000_000 or (final and done == final):
                         self.progress_ns = done
                         self.progress_pub.publish(c.clock(done))
-                        print(f'recorded {done}', flush=True)
+                        self.status.send('recorded', stamp_ns=done)
             if final and stamp == final:
                 # Each topic arrives in order: its final sample means it holds them all.
                 reached.add(topic)
@@ -160,8 +162,9 @@ class RecorderNode(TsmNode):
             self.writer.set_custom_data('recorded_until_s', repr(max(held, 0) / 1e9) if held >= 0 else '')
             self.writer.close()
             if self.foreign:
-                print(f'refused {self.foreign} messages: not signed with this run\'s key, or '
-                      'stamped past its last sample', flush=True)
+                self.get_logger().warning(f'refused {self.foreign} messages: not signed with this run\'s '
+                                          'key, or stamped past its last sample')
+                self.status.send('refused', count=self.foreign)
 
 
 def main(args: list[str] | None = None) -> int:

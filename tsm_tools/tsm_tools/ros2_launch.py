@@ -3,7 +3,7 @@ package: the nodes of a graph shape with their parameter file, namespace and rem
 
 The launch files only map :func:`graph_nodes` onto ``launch_ros.actions.Node``, so the
 parameters a node gets under ``ros2 launch`` are the ones ``tsm-launch`` gives it (one
-function, :func:`tsm_tools.launch.node_parameters`, writes both).
+class, :class:`tsm_tools.run_config.RunConfig`, writes both).
 """
 
 from __future__ import annotations
@@ -14,12 +14,10 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_tools.cli import CliError
-from tsm_tools.launch import MAX_DURATION, SEED_MAX, _NoAliases, check_bag_path, default_bag, node_parameters
+from tsm_tools.run_config import MAX_DURATION, SEED_MAX, RunConfig, check_bag_path, default_bag
 from tsm_tools.scenarios import load
 
 # Graph shapes: which roles a launch file starts. "loop" is the estimator, the controller
@@ -86,14 +84,9 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
         check_bag_path(bag)
     except CliError as exc:
         raise ValueError(f'bag: {exc}') from None
-    extra = {'scenario': scenario.name, 'seed': str(scenario.plant.seed), 'mode': mode,
-             'controller': scenario.controller.kind, 'estimator': scenario.estimator.kind,
-             'duration_s': repr(duration), 'namespace': namespace, 'launched_by': 'ros2 launch'}
-    sections = node_parameters(scenario, mode=mode, duration=duration, bag=bag.resolve(), extra=extra,
-                               namespace=namespace, roles=SHAPES[shape])
-    work = work or Path(tempfile.mkdtemp(prefix='tsm-launch-'))
-    file = work / 'params.yaml'
-    file.write_text(yaml.dump(sections, Dumper=_NoAliases, sort_keys=False))
+    config = RunConfig(scenario, mode=mode, duration=duration, bag=bag.resolve(), namespace=namespace,
+                       roles=SHAPES[shape], launched_by='ros2 launch')
+    file = config.write(work or Path(tempfile.mkdtemp(prefix='tsm-launch-')))
     remaps = () if namespace == '/' else ((c.CLOCK, namespace + c.CLOCK),)
     unsigned = get('unsigned').lower()
     if unsigned not in ('true', 'false'):

@@ -192,27 +192,45 @@ def load(name_or_path: str, *, overrides: Path | None = None,
         raise ScenarioError(f'scenario file {path} does not exist')
     if text is None:
         sections = _sections(_read_yaml(path), path, namespace)
+    layers: list[tuple[str, Mapping[str, Any]]] = [(path.name, sections)]
     if overrides is not None:
         if not overrides.is_file():
             raise ScenarioError(f'parameter file {overrides} does not exist')
-        sections = merge(sections, _sections(_read_yaml(overrides), overrides, namespace))
+        layers.append((f'{overrides} (over {path.name})', _sections(_read_yaml(overrides), overrides, namespace)))
     if values:
-        sections = merge(sections, values)
-    unknown = sorted(set(sections) - set(NODES) - {'tsm_sim'})
-    if unknown:
-        raise ScenarioError(f'{path}: unknown node section {unknown[0]!r}')
+        layers.append((f'the values given (over {path.name})', values))
+    for _, layer in layers[1:]:
+        sections = merge(sections, layer)
     try:
-        built = {node: build(cls, _core_part(node, sections.get(node, {})), prefix=f'{node}.')
-                 for node, cls in NODES.items()}
-        sim = build(SimParams, sections.get('tsm_sim', {}), prefix='tsm_sim.')
-    except ParameterError as exc:
-        where = path.name + (f' with {overrides.name}' if overrides is not None else '')
-        raise ScenarioError(f'{where}: {exc}') from None
+        built, sim = _build(sections)
+    except ScenarioError as exc:
+        # Name the layer that brought the error in (the scenario, --params, the values).
+        merged: Mapping[str, Any] = {}
+        for where, layer in layers:
+            merged = merge(merged, layer)
+            try:
+                _build(merged)
+            except ScenarioError as first:
+                raise ScenarioError(f'{where}: {first}') from None
+        raise ScenarioError(f'{path.name}: {exc}') from None
     scenario = Scenario(name=path.stem, plant=built['tsm_plant'], estimator=built['tsm_estimator'],
                         controller=built['tsm_controller'], sim=sim,
                         node_parameters={n: sections.get(n, {}) for n in NODES})
     _check_rig(scenario)
     return scenario
+
+
+def _build(sections: Mapping[str, Any]) -> tuple[dict[str, Any], SimParams]:
+    """Each node's core group and the simulator's, built and checked from ``sections``."""
+    unknown = sorted(set(sections) - set(NODES) - {'tsm_sim'})
+    if unknown:
+        raise ScenarioError(f'unknown node section {unknown[0]!r}')
+    try:
+        built = {node: build(cls, core_part(node, sections.get(node, {})), prefix=f'{node}.')
+                 for node, cls in NODES.items()}
+        return built, build(SimParams, sections.get('tsm_sim', {}), prefix='tsm_sim.')
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _known(node: str) -> set[str]:
@@ -222,7 +240,7 @@ def _known(node: str) -> set[str]:
     return names
 
 
-def _core_part(node: str, section: dict) -> dict:
+def core_part(node: str, section: dict) -> dict:
     """The core group's share of a node section; node-level values are validated here too."""
     flat = flatten(section)
     core = dict(flat)

@@ -1,0 +1,107 @@
+"""The control path's input check and output signing: what a node acts on, what it sends.
+
+Needs rclpy only for the node it logs through.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+from tsm_msgs_py import contract, trust
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
+from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.params import ParameterError
+from tsm_msgs_py.stamps import JumpFollower
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+
+class Signer:
+    """Encodes the JointStates a node publishes, signed with the run's key if there is one."""
+
+    def __init__(self, key: bytes | None) -> None:
+        self.key = key
+
+    def joint_state(self, topic: str, stamp_ns: int, names: Sequence[str], **fields: Sequence[float]) -> bytes:
+        raw = encode_joint_state(stamp_ns, names, **fields)
+        return raw if self.key is None else trust.sign(self.key, topic, raw)
+
+
+def run_key() -> bytes | None:
+    """The run's key (trust.KEY_ENV), or None; a malformed one is a one-line start-up error."""
+    try:
+        return trust.load_key()
+    except trust.RunKeyError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+class InputGuard:
+    """Checks a control-path input; counts rejections by kind, logs the first of each kind
+    once and reports on /diagnostics.
+
+    A report goes out on the first rejection of each kind and then every 100th, so a
+    flood of bad messages cannot flood the log or the bag. Reports are stamped with the
+    node's own time, never with the refused message's stamp.
+    """
+
+    def __init__(self, node: Node, what: str, topic: str, events: EventLog,
+                 key: bytes | None = None, *, resync_period_ns: int | None = None) -> None:
+        self.node, self.what, self.topic, self.events, self.key = node, what, topic, events, key
+        self.counts: dict[str, int] = {}
+        # Following a real jump past the stamp window (contract.STAMP_RESYNC); None: never.
+        self.follow = None if resync_period_ns is None else JumpFollower(resync_period_ns)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def read(self, raw: bytes, names: Sequence[str], fields: Sequence[str], *, report_ns: int,
+             after_ns: int | None = None, until_ns: int | None = None
+             ) -> tuple[int, list[tuple[float, ...]]] | None:
+        """The stamp and ``fields`` (each in contract order) of a received JointState.
+
+        None after counting why it was refused: not signed with the run's key (when the
+        node has one), bytes that do not decode, wrong names or lengths, non-finite
+        values, a stamp not after ``after_ns`` or after ``until_ns``. ``report_ns`` is the
+        node's time, for the report.
+        """
+        if self.key is not None and not trust.verify(self.key, self.topic, raw):
+            self.reject('unauthenticated', 'not signed with this run\'s key', report_ns)
+            return None
+        try:
+            msg = decode_joint_state(raw)
+        except CdrError as exc:
+            self.reject('malformed', str(exc), report_ns)
+            return None
+        ns = msg.stamp_ns
+        try:
+            values = [contract.fields(msg, names, f) for f in fields]
+        except contract.ContractError as exc:
+            self.reject(exc.kind, str(exc), report_ns)
+            return None
+        if after_ns is not None and ns <= after_ns:
+            self.reject('stamp', f'stamp {ns} ns is not after {after_ns} ns', report_ns)
+            return None
+        if until_ns is not None and ns > until_ns:
+            if self.follow is None or not self.follow.beyond(ns):
+                self.reject('future', f'stamp {ns} ns is past {until_ns} ns, the latest this node '
+                            'can expect', report_ns)
+                return None
+            self.events.report(report_ns, 1, f'{self.what}: stamps jumped to {ns} ns, followed',
+                               {'from_ns': report_ns, 'to_ns': ns})
+        if self.follow is not None:
+            self.follow.accepted()
+        return ns, values
+
+    def reject(self, kind: str, detail: str, report_ns: int) -> None:
+        n = self.counts.get(kind, 0) + 1
+        self.counts[kind] = n
+        if n == 1:
+            self.node.get_logger().warning(f'{self.what} rejected ({kind}): {detail}; '
+                                           'further ones are counted, not logged')
+        if n == 1 or n % 100 == 0:
+            self.events.report(report_ns, 1, f'{self.what} rejected: {kind}',
+                               {f'rejected_{k}': v for k, v in self.counts.items()})
+
+

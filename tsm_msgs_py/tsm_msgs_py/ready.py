@@ -1,0 +1,108 @@
+"""The start-up handshake on tsm/ready and the end-of-run word. Needs rclpy."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from tsm_msgs_py import contract, trust
+from tsm_msgs_py.guard import run_key
+from tsm_msgs_py.node_params import Peers
+
+_EVENTS = frozenset(t.name for t in contract.EVENT_TOPICS)
+
+
+class ReadyGate:
+    """Announce this node on /tsm/ready once its own publishers and subscriptions are wired.
+
+    Polls on a steady wall-clock timer (a sim-time timer would wait for /clock, which
+    only starts once everyone is ready). ``on_all_ready`` runs once every peer announced.
+    """
+
+    def __init__(self, node: Node, role: str, peers: Peers,
+                 on_all_ready: Callable[[], None] | None = None,
+                 on_run_end: Callable[[], None] | None = None) -> None:
+        self.node, self.role, self.peers = node, role, peers
+        qos = QoSProfile(depth=len(contract.ROLES), reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
+        self.heard: set[str] = set()
+        node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
+        self._on_run_end = on_run_end
+        self._finished_word = trust.tagged_text(run_key(), contract.READY, contract.RUN_FINISHED)
+        self.announced = False
+        self.publishers: dict[str, Any] = {}
+        self.subscriptions: dict[str, Any] = {}
+        self._on_all_ready = on_all_ready
+        self._last_log = time.monotonic()
+        from rclpy.clock import Clock, ClockType
+        self._timer = node.create_timer(0.02, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    WAIT_LOG_EVERY = 5.0     # seconds between "waiting for" lines
+
+    def _heard(self, msg: String) -> None:
+        self.heard.add(msg.data)
+        # In a signed run only the run's plant can end it (the word carries its tag).
+        if msg.data == self._finished_word and self._on_run_end is not None:
+            self.node.get_logger().info('the plant finished the run: exiting')
+            self._on_run_end()
+
+    def run_finished(self) -> None:
+        """Tell the graph the run is over (the plant, after its last sample)."""
+        self._pub.publish(String(data=self._finished_word))
+
+    def _tick(self) -> None:
+        if self.poll():
+            self._timer.cancel()
+            if self._on_all_ready is not None:
+                self._on_all_ready()
+            return
+        now = time.monotonic()
+        if now - self._last_log >= self.WAIT_LOG_EVERY:
+            self._last_log = now
+            self.node.get_logger().info(f'waiting for {self.missing()}')
+        if self.announced and self._on_all_ready is None:
+            self._timer.cancel()
+
+    def missing(self) -> str:
+        """Whom this node still waits for, in words."""
+        roles = self.peers.roles
+        if not self.announced:
+            for topic, pub in self.publishers.items():
+                want = contract.subscribers_of(topic, roles)
+                if topic not in _EVENTS and pub.get_subscription_count() < want:
+                    readers = ', '.join(r for r in roles if topic in contract.SUBSCRIBES[r])
+                    return f'{readers} to read {pub.topic_name} ({pub.get_subscription_count()} of {want} there)'
+            for topic, sub in self.subscriptions.items():
+                if sub.get_publisher_count() < contract.publishers_of(topic, roles):
+                    writers = ', '.join(r for r in roles if topic in contract.PUBLISHES[r])
+                    return f'{writers} to publish {sub.topic_name}'
+        absent = [r for r in roles if r not in self.heard]
+        return 'peers ' + ', '.join(absent) + ' to announce themselves on ' + contract.READY
+
+    def wired(self) -> bool:
+        roles = self.peers.roles
+        # An event topic's subscriber (the recorder) waits for every publisher, so a safety
+        # event in the first sample is recorded; its publishers do not wait for the
+        # subscriber, which may be recording other topics only.
+        for topic, pub in self.publishers.items():
+            if topic in _EVENTS:
+                continue
+            if pub.get_subscription_count() < contract.subscribers_of(topic, roles):
+                return False
+        for topic, sub in self.subscriptions.items():
+            if sub.get_publisher_count() < contract.publishers_of(topic, roles):
+                return False
+        return True
+
+    def poll(self) -> bool:
+        """Announce when wired; True once every peer has announced too."""
+        if not self.announced and self.wired():
+            self._pub.publish(String(data=self.role))
+            self.announced = True
+        return self.announced and self.heard >= set(self.peers.roles)
+

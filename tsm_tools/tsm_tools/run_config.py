@@ -1,0 +1,131 @@
+"""A run's parameters, built once: from a scenario (with --params, seed, duration, mode)
+to the ROS 2 parameter file every node of the run reads and the bag's metadata.
+
+tsm-launch and the ``ros2 launch`` files both write their nodes' parameters from a
+:class:`RunConfig`; the bag records the same sections (``custom_data.parameters``), so a
+bag says exactly what each node was given.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tsm_msgs_py import contract as c
+from tsm_tools.cli import CliError
+from tsm_tools.scenarios import Scenario, merge
+
+# Longest run accepted [s sim]: 10 days, 8.64e7 samples at 100 Hz.
+MAX_DURATION = 864000.0
+SEED_MAX = 2**31 - 1
+# The recorder's values of a run that are not the scenario's (its bag, its metadata).
+_RECORDER_OWN = ('bag', 'metadata')
+
+
+class _NoAliases(yaml.SafeDumper):
+    """rcl's parameter-file parser refuses YAML aliases."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One run of the node graph: which nodes, with which parameters, recording where.
+
+    ``roles`` without the plant is a run against a plant or rig driver started elsewhere:
+    the recorder then records what the loop and a driver publish, not the simulator's
+    truth, and nothing of the simulated plant goes into the bag's metadata.
+    """
+
+    scenario: Scenario
+    mode: str
+    duration: float
+    bag: Path
+    namespace: str = '/'
+    roles: tuple[str, ...] = c.ROLES
+    launched_by: str = 'tsm-launch'
+
+    @property
+    def external(self) -> bool:
+        return c.PLANT not in self.roles
+
+    def sections(self) -> dict[str, dict[str, Any]]:
+        """Each node's parameters by node name, as the node receives them (the recorder's
+        without its metadata)."""
+        s, lockstep = self.scenario, self.mode == 'lockstep'
+        samples = int(round(self.duration / s.plant.period))
+        peers = [r for r in c.ROLES if r in self.roles]
+        own = s.node_parameters
+        out = {
+            'tsm_plant': merge(own.get('tsm_plant', {}),
+                               {'seed': s.plant.seed, 'mode': self.mode, 'duration': self.duration,
+                                'peers': peers, 'progress_every': 10}),
+            'tsm_estimator': merge(own.get('tsm_estimator', {}), {'peers': peers, 'use_sim_time': lockstep}),
+            'tsm_controller': merge(own.get('tsm_controller', {}), {'peers': peers, 'use_sim_time': lockstep}),
+            'tsm_recorder': {'bag': str(self.bag), 'final_stamp_ns': c.sample_ns(samples - 1, s.plant.period),
+                             'peers': peers, 'expect_clock': lockstep},
+        }
+        if self.external:     # what a driver and the loop publish; a driver's loadcells are optional
+            awaited = [c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND, c.CONTROLLER_STATE]
+            out['tsm_recorder']['topics'] = awaited + [c.LOADCELLS, c.DIAGNOSTICS]
+            out['tsm_recorder']['final_topics'] = awaited
+        return {c.NODE_NAMES[r]: out[c.NODE_NAMES[r]] for r in c.ROLES if r in self.roles}
+
+    def metadata(self) -> dict[str, str]:
+        """The bag's custom_data (strings): what ran, and every node's parameters."""
+        s = self.scenario
+        given = {node: {k: v for k, v in p.items() if node != 'tsm_recorder' or k not in _RECORDER_OWN}
+                 for node, p in self.sections().items()}
+        parameters = json.dumps(given, sort_keys=True)
+        meta = {'scenario': s.name, 'mode': self.mode, 'plant': 'external' if self.external else 'simulated',
+                'controller': s.controller.kind, 'estimator': s.estimator.kind,
+                'duration_s': repr(self.duration), 'namespace': self.namespace,
+                'parameters': parameters,
+                'parameter_digest': hashlib.sha256(parameters.encode()).hexdigest()[:16],
+                'launched_by': self.launched_by}
+        if not self.external:       # the seed is the simulated plant's (its sensors, its sheath path)
+            meta['seed'] = str(s.plant.seed)
+        return meta
+
+    def parameter_file(self) -> dict[str, Any]:
+        """The ROS 2 parameter file of the run, one section per node, keyed by the node's
+        fully qualified name (rcl matches a section to a node by it)."""
+        sections = self.sections()
+        sections['tsm_recorder']['metadata'] = json.dumps(self.metadata())
+        prefix = '' if self.namespace == '/' else self.namespace + '/'
+        return {prefix + node: {'ros__parameters': p} for node, p in sections.items()}
+
+    def write(self, directory: Path) -> Path:
+        """Write the parameter file into ``directory``; its path."""
+        path = Path(directory) / 'params.yaml'
+        path.write_text(yaml.dump(self.parameter_file(), Dumper=_NoAliases, sort_keys=False))
+        return path
+
+
+def default_bag(scenario: str, seed: int) -> Path:
+    return Path('bags') / f"{scenario}-s{seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def check_bag_path(bag: Path) -> None:
+    """Refuse, in one line, a bag directory that exists or could not be created."""
+    bag = Path(bag)
+    if bag.exists() or bag.is_symlink():
+        raise CliError(f'bag {bag} exists already; choose another --bag')
+    parent = bag.resolve().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise CliError(f'bag {bag} cannot be created: {parent} is not a directory')
+    try:   # the only sure test of a place (read-only mounts, /proc, permissions)
+        probe = Path(tempfile.mkdtemp(prefix='.tsm-probe-', dir=parent))
+        probe.rmdir()
+    except OSError as exc:
+        raise CliError(f'bag {bag} cannot be created in {parent}: {exc.strerror}') from None
