@@ -90,3 +90,38 @@ def test_an_interrupted_run_says_so(tmp_path):
     limits = Path(__file__).resolve().parents[1] / 'tsm_tools' / 'tsm_tools' / 'limits' / 'paper.yaml'
     r = subprocess.run([BIN / 'tsm-analyze', path, '--check', limits], capture_output=True, text=True, timeout=120)
     assert r.returncode == 1 and 'no limit can be checked on it' in r.stderr
+
+
+def test_every_node_reports_a_periodic_status_in_order_with_its_events(tmp_path):
+    """diagnostic_updater style: one status a second per node, named '<node>: <task>',
+    hardware_id tsm, stamped with the node's time and never before its previous message."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    bag = tmp_path / 'rt'
+    run_graph(load('experiment'), duration=4.0, mode='realtime', bag=bag, progress=False)
+    seen: dict[str, list[tuple[int, int, str, dict]]] = {}
+    stamps: dict[str, list[int]] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [x for x in reader.connections if x.topic == c.DIAGNOSTICS]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            for st in msg.status:
+                assert st.hardware_id == 'tsm'
+                node = st.name.split(':')[0]
+                stamps.setdefault(node, []).append(ns)
+                seen.setdefault(st.name, []).append((ns, int(st.level), st.message,
+                                                     {kv.key: kv.value for kv in st.values}))
+    tasks = {'tsm_plant: loop', 'tsm_estimator: input', 'tsm_controller: watchdog', 'tsm_recorder: bag'}
+    assert tasks <= set(seen), sorted(seen)
+    for name in tasks:
+        assert len(seen[name]) >= 2, name          # 4 s of real time, one a second
+        assert all(level == c.OK for _, level, _, _ in seen[name]), seen[name]
+    for node, ns in stamps.items():
+        assert ns == sorted(ns), node
+    loop = seen['tsm_plant: loop']
+    samples = [int(v['sample']) for _, _, _, v in loop]
+    assert samples == sorted(samples) and samples[-1] > samples[0]
+    assert all(int(v['rejected_commands']) == 0 and int(v['faults']) == 0 for _, _, _, v in loop)
+    last = seen['tsm_estimator: input'][-1]
+    assert int(last[3]['estimates']) == int(last[3]['last_stamp_ns']) // 10_000_000 + 1

@@ -25,7 +25,7 @@ from tsm_controller.config import ControllerConfig, make_controller
 from tsm_controller.reference import Reference
 from tsm_model.estimators import Estimate
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
 from tsm_msgs_py.guard import InputGuard, run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
@@ -66,6 +66,8 @@ class ControllerNode(TsmNode):
         self.clocks_since = 0     # lockstep: /clock updates since the last accepted estimate
         self.tripped = False
         self.trips = 0
+        self.diagnostics = StatusUpdater(self, self.events, lambda: self.known_ns(time.monotonic()))
+        self.diagnostics.add('watchdog', self.watchdog_status)
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
         if self.sim_time:
             # Every /clock update the node's TimeSource applies is a forward jump: the
@@ -79,6 +81,16 @@ class ControllerNode(TsmNode):
             from rclpy.clock import Clock as RosClock, ClockType
             self.create_timer(self.config.period, self.on_wall_tick,
                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
+
+    def watchdog_status(self) -> Status:
+        values = {'tripped': self.tripped, 'trips': self.trips,
+                  'last_estimate_ns': -1 if self.last_ns is None else self.last_ns,
+                  **{f'rejected_{k}': v for k, v in self.guard.counts.items()}}
+        if self.tripped:
+            return c.WARN, 'tripped: zero torque', values
+        if self.last_ns is None:
+            return c.OK, 'waiting for the first estimate', values
+        return c.OK, f'{self.config.kind}: control running', values
 
     def _set_watchdog(self, params: WatchdogParams) -> None:
         self.watchdog = params

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from tsm_estimator.config import EstimatorConfig, make_estimator
 from tsm_model.rig import encoder_resolution
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
 from tsm_msgs_py.guard import InputGuard, run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
@@ -37,11 +37,22 @@ class EstimatorNode(TsmNode):
         key = run_key()
         self.signer = Signer(key)
         self.period_ns = c.sample_ns(1, self.config.period)
-        self.guard = InputGuard(self, 'encoder message', c.ENCODERS, EventLog(self, self.diag), key,
+        events = EventLog(self, self.diag)
+        self.guard = InputGuard(self, 'encoder message', c.ENCODERS, events, key,
                                 resync_period_ns=self.period_ns)
+        self.published = 0
+        self.diagnostics = StatusUpdater(self, events, lambda: self.last[0] if self.last else 0)
+        self.diagnostics.add('input', self.input_status)
         self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
         self.last_wall = 0.0
         self.count_step = encoder_resolution(self.config.tilli.cpr)
+
+    def input_status(self) -> Status:
+        values = {'estimates': self.published, 'last_stamp_ns': self.last[0] if self.last else -1,
+                  **{f'rejected_{k}': v for k, v in self.guard.counts.items()}}
+        if self.guard.total:
+            return c.WARN, f'{self.guard.total} encoder messages rejected', values
+        return c.OK, f'{self.config.kind}: {self.published} estimates', values
 
     def reconfigure(self, config: EstimatorConfig) -> None:
         """New estimator parameters take effect on the next sample, state kept."""
@@ -68,6 +79,7 @@ class EstimatorNode(TsmNode):
                 return
         self.last, self.last_wall = (ns, x_a, x_j), now
         a, j = self.actuator.update(x_a), self.joint.update(x_j)
+        self.published += 1
         self.pub.publish(self.signer.joint_state(
             c.ESTIMATE, ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
             velocity=(a.velocity, j.velocity), effort=(a.acceleration, j.acceleration)))

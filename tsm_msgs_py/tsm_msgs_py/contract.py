@@ -102,7 +102,7 @@ TOPICS: tuple[Topic, ...] = (
 )
 SAMPLE_TOPICS = tuple(t.name for t in TOPICS)  # one message per sample on each, in lockstep
 # Events, not samples: watchdog trips, command time-outs, rejected input (with counts).
-EVENT_TOPICS = (Topic(DIAGNOSTICS, DIAGNOSTIC_TYPE, 'safety events of every node'),)
+EVENT_TOPICS = (Topic(DIAGNOSTICS, DIAGNOSTIC_TYPE, 'safety events and the periodic status of every node'),)
 ALL_TOPICS = TOPICS + EVENT_TOPICS
 
 # The layout of each JointState topic (names in order); anything else is malformed.
@@ -123,7 +123,7 @@ PUBLISHES = {
     PLANT: (CLOCK, ENCODERS, LOADCELLS, TRUTH, PLANT_STATE, DIAGNOSTICS),
     ESTIMATOR: (ESTIMATE, DIAGNOSTICS),
     CONTROLLER: (COMMAND, REFERENCE, CONTROLLER_STATE, DIAGNOSTICS),
-    RECORDER: (RECORDER_PROGRESS,),
+    RECORDER: (RECORDER_PROGRESS, DIAGNOSTICS),
 }
 SUBSCRIBES = {
     PLANT: (COMMAND, RECORDER_PROGRESS),
@@ -288,14 +288,27 @@ def clock(stamp_ns: int) -> Any:
     return msg
 
 
+OK, WARN, ERROR = 0, 1, 2       # diagnostic_msgs/DiagnosticStatus levels
+
+
 def diagnostic(stamp_ns: int, node: str, level: int, message: str, values: dict) -> Any:
-    """A one-status DiagnosticArray: ``level`` 0 OK, 1 WARN, 2 ERROR."""
+    """An event: a one-status DiagnosticArray named after the node (``level`` OK, WARN, ERROR)."""
+    return diagnostic_array(stamp_ns, [(node, level, message, values)])
+
+
+def diagnostic_array(stamp_ns: int, statuses: Sequence[tuple[str, int, str, dict]]) -> Any:
+    """A DiagnosticArray of (name, level, message, values) statuses. Events are named after
+    the node (``tsm_controller``), periodic statuses ``<node>: <task>`` as diagnostic_updater
+    names them; hardware_id is ``tsm``."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     msg = DiagnosticArray()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    status = DiagnosticStatus(level=bytes([level]), name=node, message=message, hardware_id='tsm')
-    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
-    msg.status = [status]
+    out = []
+    for name, level, message, values in statuses:
+        status = DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id='tsm')
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        out.append(status)
+    msg.status = out
     return msg
 
 

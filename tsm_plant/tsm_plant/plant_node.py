@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.cdr import encode_clock
-from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
 from tsm_msgs_py.guard import InputGuard, run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
@@ -68,9 +68,21 @@ class PlantNode(TsmNode):
         self.events = EventLog(self, self.pubs[c.DIAGNOSTICS])
         self.guard = InputGuard(self, 'command', c.COMMAND, self.events, key)
         self.published_ns = -1     # stamp of the newest sample published
+        self.diagnostics = StatusUpdater(self, self.events, lambda: max(self.published_ns, 0))
+        self.diagnostics.add('loop', self.loop_status)
         self.latencies: list[float] = []
         self.sent_at = 0.0
         self.t0 = 0.0
+
+    def loop_status(self) -> Status:
+        k = self.plant.step_index
+        values = {'sample': k, 'samples': self.samples, 'saturations': self.plant.saturations,
+                  'faults': self.faults, 'late_commands': self.late, 'rejected_commands': self.guard.total,
+                  'held_by_recorder': self.held}
+        if not self.t0:
+            return c.OK, f'waiting for {self.gate.missing()}', values
+        level = c.WARN if self.faults or self.guard.total else c.OK
+        return level, f'{self.run.mode}: sample {k}' + (f' of {self.samples}' if self.samples else ''), values
 
     def reconfigure(self, params: PlantParams) -> None:
         self.plant.reconfigure(params)

@@ -18,6 +18,7 @@ from rosbags.typesys import Stores, get_typestore
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.cdr import stamp_ns
+from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
 from tsm_msgs_py.guard import run_key
 from tsm_msgs_py.node_params import declare_peers, declare_string_list, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
@@ -84,6 +85,10 @@ class RecorderNode(TsmNode):
         qos_offered = rosbag2_qos(c.QOS_DEPTH)     # every contract publisher offers the one profile
         self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), qos)
         self.gate.publishers[c.RECORDER_PROGRESS] = self.progress_pub
+        diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
+        self.gate.publishers[c.DIAGNOSTICS] = diag
+        self.diagnostics = StatusUpdater(self, EventLog(self, diag), lambda: max(self.progress_ns, 0))
+        self.diagnostics.add('bag', self.bag_status)
         for topic in c.ALL_TOPICS:
             if topic.name not in topics:
                 continue
@@ -97,6 +102,13 @@ class RecorderNode(TsmNode):
         self.closed = False
         self.last_message = 0.0
         self.foreign = 0      # refused: not signed with this run's key, or past its last sample
+
+    def bag_status(self) -> Status:
+        values = {'messages': sum(self.counts.values()), 'refused': self.foreign,
+                  'recorded_until_ns': self.progress_ns, 'bag': self.params.bag}
+        if self.foreign:
+            return c.WARN, f'{self.foreign} messages refused', values
+        return c.OK, f'recording: {values["messages"]} messages', values
 
     def _writer_for(self, topic: str, conn):
         write, counts, expected = self.writer.write, self.counts, self.params.expected_samples
