@@ -6,7 +6,10 @@ private model (a rigid joint with Coulomb friction, nothing of tsm_plant), takes
 
 It speaks the topic contract as any driver would: relative names under its namespace,
 JointStates stamped t_k = k·T, signed with the run's key from TSM_RUN_KEY when given, and
-it starts once the loop's nodes have announced themselves on tsm/ready.
+it starts once the loop's nodes have announced themselves on tsm/ready. Commands go
+through the actuator side's shared pieces: tsm_msgs_py.guard.InputGuard (tag, layout,
+finite values, stamp window) and tsm_msgs_py.actuator.CommandHold (hold the newest, zero
+torque once it is 5 periods old, clamp to 1 N·m).
 """
 
 from __future__ import annotations
@@ -22,7 +25,10 @@ from std_msgs.msg import String
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
-from tsm_msgs_py.cdr import decode_joint_state, encode_joint_state
+from tsm_msgs_py.actuator import CommandHold
+from tsm_msgs_py.cdr import encode_joint_state
+from tsm_msgs_py.diagnostics import EventLog
+from tsm_msgs_py.guard import InputGuard
 
 PERIOD = 0.01
 RESOLUTION = 2 * math.pi / (4 * 3600)         # the encoders' quadrature counts
@@ -37,16 +43,17 @@ def main() -> int:
     qos = c.qos_profile()
     enc_pub = node.create_publisher(JointState, c.endpoint(c.ENCODERS), qos)
     load_pub = node.create_publisher(JointState, c.endpoint(c.LOADCELLS), qos)
-    state = {'y': 0.0, 'yd': 0.0, 'u': 0.0, 'u_ns': -1, 'k': 0}
+    diag = node.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
+    guard = InputGuard(node, 'command', c.COMMAND, EventLog(node, diag), key)
+    hold = CommandHold(round(PERIOD * 1e9), max_age=5, u_max=1.0)
+    state = {'y': 0.0, 'yd': 0.0, 'k': 0}
 
     def on_command(raw: bytes) -> None:
-        if key is not None and not trust.verify(key, c.COMMAND, raw):
-            return
-        msg = decode_joint_state(raw)
-        stamp, names, effort = msg.stamp_ns, msg.name, msg.effort
-        published = (state['k'] - 1) * round(PERIOD * 1e9)
-        if tuple(names) == c.COMMAND_NAMES and state['u_ns'] < stamp <= published:
-            state['u'], state['u_ns'] = max(-1.0, min(1.0, effort[0])), stamp
+        after, until = hold.window()
+        got = guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=max(until, 0), after_ns=after, until_ns=until)
+        if got is not None:
+            ns, ((u,),) = got
+            hold.take(ns, u)
 
     node.create_subscription(JointState, c.endpoint(c.COMMAND), on_command, qos, raw=True)
     heard: set[str] = set()
@@ -69,14 +76,15 @@ def main() -> int:
         ns = k * round(PERIOD * 1e9)
         y = state['y']
         reading = round(y / RESOLUTION) * RESOLUTION
+        hold.published(ns)
         enc_pub.publish(sign(c.ENCODERS, encode_joint_state(ns, c.ENCODER_NAMES, position=(reading, reading))))
-        tension = 10.0 + state['u'] / 0.025 / 2
+        tension = 10.0 + hold.u / 0.025 / 2
         load_pub.publish(sign(c.LOADCELLS, encode_joint_state(ns, c.LOADCELL_NAMES,
                                                                effort=(20.0 - tension, tension))))
         state['k'] = k + 1
         while time.monotonic() < start + (k + 1) * PERIOD:    # commands come in meanwhile
             rclpy.spin_once(node, timeout_sec=max(0.0, start + (k + 1) * PERIOD - time.monotonic()))
-        u = state['u'] if state['u_ns'] >= ns - 5 * round(PERIOD * 1e9) else 0.0   # a stale command: none
+        u = hold.torque().torque
         h = PERIOD / 10
         for _ in range(10):
             yd = state['yd']

@@ -152,14 +152,15 @@ def test_bad_bags_get_one_line_and_a_nonzero_exit(tmp_path, kind):
 
 def test_struct_decoder_agrees_with_rosbags():
     from rosbags.typesys import Stores, get_typestore
-    from tsm_tools.bag import decode_joint_state, iter_raw
+    from tsm_msgs_py.cdr import decode_joint_state
+    from tsm_tools.bag import iter_raw
     ts = get_typestore(Stores.ROS2_JAZZY)
     n = 0
     for topic, _, raw in iter_raw(REF / 'experiment-s1'):
         if topic in (c.CLOCK, c.DIAGNOSTICS):
             continue
         ref = ts.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
-        stamp, names, pos, vel, eff = decode_joint_state(raw)
+        stamp, _, names, pos, vel, eff = decode_joint_state(raw)
         assert stamp == ref.header.stamp.sec * 10**9 + ref.header.stamp.nanosec
         assert list(names) == list(ref.name)
         assert list(pos) == list(ref.position) and list(vel) == list(ref.velocity)

@@ -95,46 +95,68 @@ def _check_header(raw: bytes) -> None:
         raise CdrError(f'not little-endian CDR (encapsulation {bytes(raw[:4]).hex()})')
 
 
-def decode_joint_state(raw: bytes) -> JointStateData:
-    """Parse JointState bytes; raises :class:`CdrError` on anything malformed."""
+class JointStateLayout(NamedTuple):
+    """Where a JointState's parts are, as offsets into the message bytes (encapsulation
+    included): ``fields`` is (offset, count) of position, velocity and effort."""
+
+    frame_id: str
+    name: tuple[str, ...]
+    names_start: int               # the name sequence's count
+    names_end: int                 # the byte after the last name
+    fields: tuple[tuple[int, int], ...]
+
+
+def joint_state_layout(raw: bytes) -> JointStateLayout:
+    """The layout of JointState bytes; raises :class:`CdrError` on anything malformed.
+
+    The one JointState parser: :func:`decode_joint_state` (the nodes) and the bag
+    reader's vectorized decode (tsm_tools.bag) both build on it.
+    """
     try:
         _check_header(raw)
-        body = memoryview(raw)[4:]
-        sec, nsec = _STAMP.unpack_from(body, 0)
-        (n,) = _U32.unpack_from(body, 8)
-        if n == 0 or body[12 + n - 1] != 0:
+        size = len(raw)
+        (n,) = _U32.unpack_from(raw, 12)
+        if n == 0 or 16 + n > size or raw[16 + n - 1] != 0:
             raise CdrError('frame_id is not NUL-terminated')
-        frame_id = bytes(body[12:12 + n - 1]).decode()
-        offset = 12 + n
-        offset += _pad(offset, 4)
-        (count,) = _U32.unpack_from(body, offset)
-        offset += 4
-        if count > len(body):
+        frame_id = bytes(raw[16:16 + n - 1]).decode()
+        off = 16 + n
+        off += _pad(off - 4, 4)        # alignment counts from the byte after the encapsulation
+        names_start = off
+        (count,) = _U32.unpack_from(raw, off)
+        off += 4
+        if count > size:
             raise CdrError(f'name count {count} exceeds the message')
         names = []
         for _ in range(count):
-            offset += _pad(offset, 4)
-            (n,) = _U32.unpack_from(body, offset)
-            if n == 0 or offset + 4 + n > len(body) or body[offset + 4 + n - 1] != 0:
+            off += _pad(off - 4, 4)
+            (n,) = _U32.unpack_from(raw, off)
+            if n == 0 or off + 4 + n > size or raw[off + 4 + n - 1] != 0:
                 raise CdrError('a name is not NUL-terminated')
-            names.append(bytes(body[offset + 4:offset + 4 + n - 1]).decode())
-            offset += 4 + n
-        seqs = []
+            names.append(bytes(raw[off + 4:off + 4 + n - 1]).decode())
+            off += 4 + n
+        names_end = off
+        fields = []
         for _ in range(3):
-            offset += _pad(offset, 4)
-            (count,) = _U32.unpack_from(body, offset)
-            offset += 4
+            off += _pad(off - 4, 4)
+            (count,) = _U32.unpack_from(raw, off)
+            off += 4
             if count:
-                offset += _pad(offset, 8)
-                if offset + 8 * count > len(body):
+                off += _pad(off - 4, 8)
+                if off + 8 * count > size:
                     raise CdrError(f'a sequence of {count} values exceeds the message')
-                seqs.append(struct.unpack_from(f'<{count}d', body, offset))
-                offset += 8 * count
-            else:
-                seqs.append(())
+            fields.append((off, count))
+            off += 8 * count
     except (struct.error, IndexError, UnicodeDecodeError) as exc:
         raise CdrError(f'truncated or malformed JointState: {exc}') from None
-    return JointStateData(sec * 1_000_000_000 + nsec, frame_id, tuple(names), *seqs)
+    return JointStateLayout(frame_id, tuple(names), names_start, names_end, tuple(fields))
+
+
+def decode_joint_state(raw: bytes) -> JointStateData:
+    """Parse JointState bytes; raises :class:`CdrError` on anything malformed."""
+    lay = joint_state_layout(raw)
+    sec, nsec = _STAMP.unpack_from(raw, 4)
+    seqs = [struct.unpack_from(f'<{n}d', raw, off) if n else () for off, n in lay.fields]
+    return JointStateData(sec * 1_000_000_000 + nsec, lay.frame_id, lay.name, *seqs)
 
 
 def stamp_ns(raw: bytes) -> int:

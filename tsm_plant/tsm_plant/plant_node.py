@@ -8,7 +8,8 @@ tick applies the newest command, counts late or missing ones, integrates, publis
 Safe state: in lockstep a command that has not come ``command_timeout`` wall seconds
 after its sample leads to zero torque for that step and a fault event (``on_timeout:
 zero``), or to a clean abort (``abort``); in realtime a command older than
-``command_max_age`` periods is replaced by zero torque. Malformed commands (wrong names
+``command_max_age`` periods is replaced by zero torque (tsm_msgs_py.actuator, which a
+rig's driver uses alike). Malformed commands (wrong names
 or lengths, NaN/Inf, stale stamps) are refused and counted, and never reach the
 integrator; the torque is clamped to ``u_max`` and saturations are counted.
 """
@@ -23,6 +24,7 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.actuator import CommandHold
 from tsm_msgs_py.cdr import encode_clock
 from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
 from tsm_msgs_py.guard import InputGuard, run_key, Signer
@@ -60,9 +62,9 @@ class PlantNode(TsmNode):
         self.gate.subscriptions[c.RECORDER_PROGRESS] = self.progress_sub
         self.lockstep = self.run.mode == 'lockstep'
         self.waiting_ns: int | None = None
-        self.command = 0.0
-        self.command_ns = -1
-        self.late = self.faults = 0
+        # Realtime: the command held and its staleness, as any actuator-side node has them.
+        self.hold = CommandHold(self.period_ns, self.run.command_max_age)
+        self.faults = 0
         key = run_key()
         self.signer = Signer(key)
         self.events = EventLog(self, self.pubs[c.DIAGNOSTICS])
@@ -77,7 +79,7 @@ class PlantNode(TsmNode):
     def loop_status(self) -> Status:
         k = self.plant.step_index
         values = {'sample': k, 'samples': self.samples, 'saturations': self.plant.saturations,
-                  'faults': self.faults, 'late_commands': self.late, 'rejected_commands': self.guard.total,
+                  'faults': self.faults, 'late_commands': self.hold.late, 'rejected_commands': self.guard.total,
                   'held_by_recorder': self.held}
         if not self.t0:
             return c.OK, f'waiting for {self.gate.missing()}', values
@@ -109,6 +111,7 @@ class PlantNode(TsmNode):
         m, tr = self.plant.measure(), self.plant.truth()
         enc = self.signer.joint_state
         self.published_ns = ns     # before the sends: a command may come back at once
+        self.hold.published(ns)
         self.pubs[c.ENCODERS].publish(enc(c.ENCODERS, ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
         self.pubs[c.LOADCELLS].publish(enc(c.LOADCELLS, ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
         self.pubs[c.TRUTH].publish(enc(
@@ -116,7 +119,7 @@ class PlantNode(TsmNode):
             effort=(tr.distal_torque, tr.applied_torque)))
         state = {'zeta': tr.zeta, 'friction': tr.friction, 'environment_torque': tr.environment_torque,
                  'disturbance_torque': tr.disturbance_torque, 'scale': tr.scale,
-                 'saturations': self.plant.saturations, 'faults': self.faults, 'late_commands': self.late,
+                 'saturations': self.plant.saturations, 'faults': self.faults, 'late_commands': self.hold.late,
                  'rejected_commands': self.guard.total,
                  'latency_ms': self.latencies[-1] if self.latencies else 0.0,
                  'tension_1': tr.tension_1, 'tension_2': tr.tension_2, 'motor_torque': tr.motor_torque}
@@ -167,16 +170,15 @@ class PlantNode(TsmNode):
     def on_command(self, raw: bytes) -> None:
         # Realtime: a command answers a sample this plant published, newer than the last
         # one taken, so its age on the plant's own schedule is never negative.
+        after, until = (None, None) if self.lockstep else self.hold.window()
         got = self.guard.read(raw, c.COMMAND_NAMES, ('effort',), report_ns=max(self.published_ns, 0),
-                              after_ns=None if self.lockstep else self.command_ns,
-                              until_ns=None if self.lockstep else self.published_ns)
+                              after_ns=after, until_ns=until)
         if got is None:
             return
         ns, ((u,),) = got
         if not self.lockstep:
-            if ns == self.waiting_ns:
+            if self.hold.take(ns, u):
                 self.latencies.append((time.monotonic() - self.sent_at) * 1e3)
-            self.command, self.command_ns = u, ns
             return
         if ns != self.waiting_ns:
             self.guard.reject('stamp', f'stamp {ns} ns is not the awaited {self.waiting_ns} ns',
@@ -209,17 +211,10 @@ class PlantNode(TsmNode):
     def tick(self) -> None:
         if self.done:
             return
-        k = self.plant.step_index
-        age = k - 1 - self.command_ns // self.period_ns if self.command_ns >= 0 else k
-        u = self.command
-        if self.command_ns != self.waiting_ns:
-            self.late += 1
-        if age >= self.run.command_max_age:
-            u = 0.0
-            if age == self.run.command_max_age:
-                self.fault(c.sample_ns(k, self.params.period),
-                           f'newest command is {age} periods old: zero torque')
-        self.advance(u)
+        applied = self.hold.torque()
+        if applied.stale_age is not None:
+            self.fault(self.published_ns, f'newest command is {applied.stale_age} periods old: zero torque')
+        self.advance(applied.torque)
 
     def report(self) -> None:
         wall = time.monotonic() - self.t0
@@ -228,7 +223,7 @@ class PlantNode(TsmNode):
         if not self.lockstep:
             lat = sorted(self.latencies)
             p = (lambda q: lat[min(len(lat) - 1, int(q * len(lat)))]) if lat else (lambda q: float('nan'))
-            line += (f', late commands {self.late}/{self.plant.step_index}'
+            line += (f', late commands {self.hold.late}/{self.plant.step_index}'
                      f', latency p50 {p(0.5):.2f} ms p99 {p(0.99):.2f} ms'
                      f' (mean {statistics.fmean(lat) if lat else float("nan"):.2f} ms)')
         self.get_logger().info(line)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
@@ -17,9 +16,8 @@ import numpy as np
 import yaml
 
 from tsm_msgs_py import contract as c
+from tsm_msgs_py.cdr import CdrError, joint_state_layout
 
-_U32 = struct.Struct('<I')
-_STAMP = struct.Struct('<iI')
 
 
 class BagError(ValueError):
@@ -47,50 +45,13 @@ class Series:
         return arr[:, self.names.index(name)]
 
 
-def joint_state_layout(raw: bytes) -> tuple[tuple[str, ...], int, list[tuple[int, int]]]:
-    """(names, end of the name block, [(offset, count)] of position, velocity, effort)."""
-    off = 12
-    (n,) = _U32.unpack_from(raw, off)
-    off += 4 + n
-    off += -off % 4
-    (count,) = _U32.unpack_from(raw, off)
-    off += 4
-    names = []
-    for _ in range(count):
-        off += -off % 4
-        (n,) = _U32.unpack_from(raw, off)
-        names.append(raw[off + 4:off + 3 + n].decode())
-        off += 4 + n
-    names_end = off
-    fields = []
-    for _ in range(3):
-        off += -off % 4
-        (n,) = _U32.unpack_from(raw, off)
-        off += 4
-        if n:
-            off += -(off - 4) % 8
-        fields.append((off, n))
-        off += 8 * n
-    return tuple(names), names_end, fields
-
-
-def decode_joint_state(raw: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-    """(stamp_ns, names, position, velocity, effort) of a little-endian CDR JointState."""
-    sec, nsec = _STAMP.unpack_from(raw, 4)
-    names, _, fields = joint_state_layout(raw)
-    arrays = [struct.unpack_from(f'<{n}d', raw, off) if n else () for off, n in fields]
-    return sec * 1_000_000_000 + nsec, names, arrays[0], arrays[1], arrays[2]
-
-
 def _has_layout(raw: bytes, want: tuple[str, ...] | None) -> bool:
     """Whether ``raw`` parses as a JointState with the joint names ``want`` (None: any)."""
     try:
-        names, _, fields = joint_state_layout(raw)
-    except (struct.error, UnicodeDecodeError):
+        lay = joint_state_layout(raw)
+    except CdrError:
         return False
-    if any(off + 8 * n > len(raw) for off, n in fields):
-        return False
-    return want is None or (names == tuple(want) and all(n in (0, len(want)) for _, n in fields))
+    return want is None or (lay.name == tuple(want) and all(n in (0, len(want)) for _, n in lay.fields))
 
 
 def _block(part, size: int) -> np.ndarray:
@@ -125,13 +86,12 @@ def decode_parts(topic: str, parts: list) -> 'Series':
             break
     if first is None:
         raise BagError(f'{topic}: no message has the contract layout {list(want or [])}')
-    names, names_end, fields = joint_state_layout(first)
+    lay = joint_state_layout(first)
+    names, fields = lay.name, lay.fields
     size = len(first)
     # The layout is the frame_id's length and the names; the frame_id itself may differ
     # from message to message (signed runs carry a tag there: tsm_msgs_py.trust).
-    (flen,) = _U32.unpack_from(first, 12)
-    names_start = 16 + flen + (-(12 + flen) % 4)
-    layout = np.r_[12:16, names_start:names_end]
+    layout = np.r_[12:16, lay.names_start:lay.names_end]
     head = np.frombuffer(first, dtype=np.uint8)[layout]
     stamps, cols, dropped = [], [[], [], []], 0
     for part in parts:
@@ -276,15 +236,8 @@ def scan_bag(bag: Path):
 
 def iter_raw(bag: Path, topics: Iterable[str] | None = None, *, scanned=None):
     """(topic, log_time_ns, raw bytes) of every message (of ``topics``), chunk by chunk."""
-    from tsm_tools.mcap_scan import message_bytes
     s = scanned if scanned is not None else scan_bag(bag)
-    wanted = None if topics is None else set(topics)
-    for cid, ch in s.channels.items():
-        if wanted is not None and ch.topic not in wanted:
-            continue
-        for part in s.parts.get(cid, []):
-            for i in range(part.log_time.size):
-                yield ch.topic, int(part.log_time[i]), message_bytes(part, i)
+    yield from s.messages(topics)
 
 
 def read_series(bag: Path, topics: Iterable[str], *, scanned=None) -> dict[str, Series]:

@@ -31,6 +31,7 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterable, Iterator
 
 import numpy as np
 
@@ -102,6 +103,17 @@ class Scan:
 
     def count(self, topic: str) -> int:
         return sum(p.log_time.size for p in self.topic_parts(topic))
+
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log_time_ns, raw bytes) of every message (of ``topics``), channel by
+        channel, chunk by chunk: the one loop over a scan's messages."""
+        wanted = None if topics is None else set(topics)
+        for cid, ch in self.channels.items():
+            if wanted is not None and ch.topic not in wanted:
+                continue
+            for part in self.parts.get(cid, []):
+                for i in range(part.log_time.size):
+                    yield ch.topic, int(part.log_time[i]), message_bytes(part, i)
 
 
 class _Damage(Exception):

@@ -30,7 +30,7 @@ from tsm_msgs_py import contract as c
 from tsm_tools.bag import BagError, check_types, custom_data, mcap_files
 from tsm_tools.bag_writer import RUN_FILE, BagWriter, rosbag2_qos
 from tsm_tools.cli import CliError, fail
-from tsm_tools.mcap_scan import McapFormatError, Scan, message_bytes, scan
+from tsm_tools.mcap_scan import McapFormatError, Scan, scan
 
 PROG = 'tsm-bag-recover'
 
@@ -121,11 +121,8 @@ def recover(bag: Path, out: Path) -> Recovery:
         _notes(path, s, rec)
         _check_summary_channels(path, s, rec, namespace)
         check_types(s, path, namespace)
-        for cid, ch in s.channels.items():
-            types[ch.topic] = ch.schema_name
-            for part in s.parts.get(cid, []):
-                for i in range(part.log_time.size):
-                    rows.append((int(part.log_time[i]), ch.topic, message_bytes(part, i)))
+        types.update({ch.topic: ch.schema_name for ch in s.channels.values()})
+        rows.extend((t, topic, raw) for topic, t, raw in s.messages())
     if not rows:
         lost = []
         if rec.dropped_bytes:
