@@ -49,7 +49,8 @@ def test_metadata_fields_are_rosbag2_jazzys(bag):
     assert set(topics) == {t.name for t in c.ALL_TOPICS}
     for name, meta in topics.items():
         assert meta['serialization_format'] == 'cdr'
-        assert meta['offered_qos_profiles'] == JAZZY_QOS, name
+        publishers = 4 if name == c.DIAGNOSTICS else 1       # rosbag2 lists one profile per publisher
+        assert meta['offered_qos_profiles'] == JAZZY_QOS * publishers, name
         assert meta['type_description_hash'] == store.hash_rihs01(meta['type']), name
     assert info['custom_data']['run_complete'] == 'true'
 
@@ -66,7 +67,8 @@ def test_mcap_channels_carry_qos_and_type_hash(bag):
     for ch in channels:
         assert set(ch.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
         assert ch.metadata['topic_type_hash'] == hashes[ch.topic]
-        assert yaml.safe_load(ch.metadata['offered_qos_profiles']) == JAZZY_QOS
+        publishers = 4 if ch.topic == c.DIAGNOSTICS else 1
+        assert yaml.safe_load(ch.metadata['offered_qos_profiles']) == JAZZY_QOS * publishers
 
 
 def test_an_interrupted_run_says_so(tmp_path):

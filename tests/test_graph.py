@@ -56,14 +56,18 @@ def test_two_lockstep_runs_give_identical_commands(lockstep_bags):
 def test_one_message_per_sample_on_every_topic(lockstep_bags):
     bag = lockstep_bags['a'].bag
     stamps: dict[str, list[int]] = {t: [] for t in c.SAMPLE_TOPICS}
+    status = 0       # /diagnostics: the nodes' periodic status, no event in a clean run
     for topic, log_time, raw in iter_raw(bag):
+        if topic == c.DIAGNOSTICS:
+            status += 1
+            continue
         stamps[topic].append(log_time)
     expected = [c.sample_ns(k, 0.01) for k in range(SAMPLES)]
     for topic, got in stamps.items():
         assert sorted(got) == expected, topic
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['storage_identifier'] == 'mcap'
-    assert meta['message_count'] == SAMPLES * len(c.SAMPLE_TOPICS)
+    assert meta['message_count'] == SAMPLES * len(c.SAMPLE_TOPICS) + status
     assert meta['custom_data']['scenario'] == 'experiment' and meta['custom_data']['seed'] == '7'
 
 

@@ -93,8 +93,11 @@ class RecorderNode(TsmNode):
             if topic.name not in topics:
                 continue
             # Recorded where the graph has it (the node's namespace), as rosbag2 would.
+            # One offered profile per publisher, as rosbag2 lists them: the run's publishers
+            # by the contract (a rig driver's topics have one, the driver).
+            offered = [qos_offered] * max(1, c.publishers_of(topic.name, peers.roles))
             conn = self.writer.add_connection(c.resolved(topic.name, self.get_namespace()), topic.type,
-                                              typestore=typestore, offered_qos_profiles=[qos_offered])
+                                              typestore=typestore, offered_qos_profiles=offered)
             self.counts[topic.name] = 0
             sub = self.create_subscription(c.message_class(topic.type), c.endpoint(topic.name),
                                            self._writer_for(topic.name, conn), qos, raw=True)
