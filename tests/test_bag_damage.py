@@ -410,3 +410,22 @@ def test_crc_patch_split_across_writes_replaces_and_never_inserts(tmp_path):
         want = data[:10] + b'\xaa\xbb\xcc\xdd' + data[14:]
         assert raw.getvalue() == want, cut
         assert f.crc == zlib.crc32(want) and f.tell() == 40
+
+
+def test_a_recovered_bag_lists_one_offered_profile_per_publisher(intact, tmp_path):
+    import yaml
+    from tsm_msgs_py import contract as c
+    bag = tmp_path / 'bag'
+    shutil.copytree(intact['bag'], bag)
+    (bag / 'metadata.yaml').unlink()
+    code, _, err = run(recover_cli.main, [str(bag), '--out', str(tmp_path / 'r')])
+    assert code == 0, err
+    info = yaml.safe_load((tmp_path / 'r' / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    offered = {t['topic_metadata']['name']: len(t['topic_metadata']['offered_qos_profiles'])
+               for t in info['topics_with_message_count']}
+    # The reference bag has no /diagnostics message (so no such topic once recovered).
+    assert offered == {t: c.offered_profiles(c.contract_name(t), c.ROLES) for t in offered}
+    assert set(offered.values()) == {1}
+    assert c.offered_profiles(c.DIAGNOSTICS, c.ROLES) == 4
+    loop = (c.ESTIMATOR, c.CONTROLLER, c.RECORDER)           # a rig run: the driver's topics
+    assert [c.offered_profiles(t, loop) for t in (c.ENCODERS, c.LOADCELLS, c.COMMAND, c.DIAGNOSTICS)] == [1, 1, 1, 3]

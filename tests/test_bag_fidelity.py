@@ -119,8 +119,10 @@ def test_every_node_reports_a_periodic_status_in_order_with_its_events(tmp_path)
     for name in tasks:
         assert len(seen[name]) >= 2, name          # 4 s of real time, one a second
         assert all(level == c.OK for _, level, _, _ in seen[name]), seen[name]
+    last_sample = c.sample_ns(399, 0.01)
     for node, ns in stamps.items():
         assert ns == sorted(ns), node
+        assert ns[-1] <= last_sample, node          # never stamped past the run
     loop = seen['tsm_plant: loop']
     samples = [int(v['sample']) for _, _, _, v in loop]
     assert samples == sorted(samples) and samples[-1] > samples[0]

@@ -62,6 +62,7 @@ def test_yaml_exponent_floats_are_numbers_as_rcl_reads_them(tmp_path):
     (['--bag', '{dir}/one', '--bag-dir', '{dir}'], 'give one of them'),
     (['--bag-dir', '{file}', '--trials', '2'], 'is not a directory'),
     (['--bag-dir', '{dir}', '--trials', '2', '--seed', '4'], 'experiment-s5 exists already'),
+    (['--plant', 'external', '--trials', '2'], 'with --plant external start one run per run of the driver'),
 ])
 def test_launch_refuses_bad_arguments_before_starting_anything(tmp_path, args, match):
     plain = write(tmp_path / 'plain-file', 'x')
@@ -93,3 +94,17 @@ def test_an_error_names_the_file_that_set_the_value(tmp_path, text, where):
     bad = write(tmp_path / 'broken.yaml', 'tsm_plant:\n  ros__parameters:\n    u_max: -1.0\n')
     with pytest.raises(ScenarioError, match=re.escape('broken.yaml: parameter tsm_plant.u_max')):
         load(str(bad), overrides=write(tmp_path / 'p.yaml', text))
+
+
+def test_the_blame_goes_to_the_layer_that_set_the_failing_value(tmp_path):
+    """A scenario file with an error that --params replaces: the error left is the
+    override's own, and it is named."""
+    base = (Path(__file__).parents[1] / 'tsm_tools/tsm_tools/scenarios/experiment.yaml').read_text()
+    assert 'kind: adaptive_backstepping' in base
+    scen = write(tmp_path / 'badscen.yaml', base.replace('kind: adaptive_backstepping', 'kind: foo'))
+    fix = write(tmp_path / 'fix.yaml', 'tsm_controller:\n  ros__parameters:\n    kind: pid\n    pid:\n      kp: -1.0\n')
+    with pytest.raises(ScenarioError, match=re.escape('fix.yaml (over badscen.yaml): parameter tsm_controller.pid.kp')):
+        load(str(scen), overrides=fix)
+    rig = write(tmp_path / 'rig.yaml', 'tsm_plant:\n  ros__parameters:\n    joint:\n      r_o: 0.03\n')
+    with pytest.raises(ScenarioError, match=re.escape('rig.yaml (over experiment.yaml): the joint pulley radius')):
+        load('experiment', overrides=rig)

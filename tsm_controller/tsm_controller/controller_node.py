@@ -66,7 +66,9 @@ class ControllerNode(TsmNode):
         self.clocks_since = 0     # lockstep: /clock updates since the last accepted estimate
         self.tripped = False
         self.trips = 0
-        self.diagnostics = StatusUpdater(self, self.events, lambda: self.known_ns(time.monotonic()))
+        # Stamped with the newest sim time it holds (never extrapolated past the run's end).
+        self.diagnostics = StatusUpdater(
+            self, self.events, lambda: self.clock.ns if self.sim_time else (self.last_ns or 0))
         self.diagnostics.add('watchdog', self.watchdog_status)
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
         if self.sim_time:

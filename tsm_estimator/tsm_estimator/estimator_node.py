@@ -41,9 +41,9 @@ class EstimatorNode(TsmNode):
         self.guard = InputGuard(self, 'encoder message', c.ENCODERS, events, key,
                                 resync_period_ns=self.period_ns)
         self.published = 0
+        self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
         self.diagnostics = StatusUpdater(self, events, lambda: self.last[0] if self.last else 0)
         self.diagnostics.add('input', self.input_status)
-        self.last: tuple[int, float, float] | None = None   # stamp, actuator, joint
         self.last_wall = 0.0
         self.count_step = encoder_resolution(self.config.tilli.cpr)
 

@@ -49,7 +49,7 @@ class CommandHold:
 
     def window(self) -> tuple[int | None, int | None]:
         """(after_ns, until_ns) for InputGuard.read: newer than the held command, not past
-        the newest published sample (None before any sample: nothing is taken)."""
+        the newest published sample (-1 before any sample: nothing is taken)."""
         return self.ns, self.awaited_ns
 
     def take(self, ns: int, u: float) -> bool:

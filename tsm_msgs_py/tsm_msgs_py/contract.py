@@ -233,6 +233,14 @@ def publishers_of(topic: str, peers: Sequence[str]) -> int:
     return sum(1 for role in peers if topic in PUBLISHES[role])
 
 
+def offered_profiles(topic: str, peers: Sequence[str]) -> int:
+    """How many publishers a bag lists for ``topic`` (rosbag2 lists one QoS profile per
+    publisher): the run's by the contract; without the plant, a driver's for the
+    topics it publishes (encoders, loadcells)."""
+    driver = PLANT not in peers and topic in (ENCODERS, LOADCELLS)
+    return max(1, publishers_of(topic, peers) + driver)
+
+
 # QoS: reliable, volatile, keep-last. Depth 1000 (10 s of samples) so a reader that falls
 # behind (a recorder on a loaded machine, at 10x real time) loses no sample.
 QOS_DEPTH = 1000

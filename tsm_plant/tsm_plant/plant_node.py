@@ -132,11 +132,11 @@ class PlantNode(TsmNode):
             wall = time.monotonic() - self.t0
             if self.status.enabled:
                 self.status.send('progress', sample=k, samples=self.samples, wall_s=round(wall, 3))
-            else:
+            elif k and k % max(every, self.samples // 10 or 1000) < every:
+                # By hand: a line at every tenth of the run (every 10 s sim if open-ended).
                 of = f' of {self.samples * self.params.period:g} s' if self.samples else ''
-                self.get_logger().info(f't = {ns / 1e9:.2f} s{of} ({k * self.params.period / wall:.1f}x real '
-                                       'time)' if wall > 0 else f't = {ns / 1e9:.2f} s{of}',
-                                       throttle_duration_sec=10.0)
+                rate = f' ({k * self.params.period / wall:.1f}x real time)' if wall > 0 else ''
+                self.get_logger().info(f't = {ns / 1e9:.2f} s{of}{rate}')
 
     def advance(self, u: float) -> None:
         try:

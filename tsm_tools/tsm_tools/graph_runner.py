@@ -64,7 +64,7 @@ class NodeProcess:
 class RunResult:
     bag: Path
     scenario: str
-    seed: int
+    seed: int | None          # None: a run against an external plant (no simulated sensors)
     mode: str
     duration_s: float
     wall_s: float
@@ -302,7 +302,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     if interrupted:
         raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, {bag_state(bag)}')
     data = tracking(bag)
-    return RunResult(bag=bag, scenario=scenario.name, seed=scenario.plant.seed, mode=mode,
+    return RunResult(bag=bag, scenario=scenario.name, seed=None if external else scenario.plant.seed, mode=mode,
                      duration_s=duration, wall_s=wall, mse_encoder=mse(data['y_enc'], data['y_r']),
                      mse_truth=mse(data['y'], data['y_r']), samples=int(data['t'].size),
                      plant_report=graph.report)

@@ -40,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--trials', type=int, default=1, help='run seeds SEED..SEED+N-1 (default 1)')
     p.add_argument('--params', type=Path, help='ROS 2 parameter file overriding any node parameter')
     p.add_argument('--bag', type=Path, help='the bag directory of a single run (default: '
-                   'bags/<scenario>-s<seed>-<time>)')
+                   'bags/<scenario>-s<seed>-<time>; with --plant external bags/<scenario>-external-<time>)')
     p.add_argument('--bag-dir', type=Path, help='a folder for the bags, one per seed, each named '
                    '<scenario>-s<seed> (with --trials)')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: a free one)')
@@ -94,6 +94,9 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
     period = base.plant.period
     if duration < period * (1 - 1e-9):
         raise CliError(f'--duration {duration:g} s is shorter than one control period ({period:g} s)')
+    if args.plant == 'external' and args.trials > 1:
+        raise CliError('--trials runs seeds of the simulated plant; with --plant external start one run '
+                       'per run of the driver')
     if args.bag is not None and args.bag_dir is not None:
         raise CliError('--bag names the bag of one run, --bag-dir a folder for several: give one of them')
     if args.bag is not None and args.trials > 1:
@@ -110,7 +113,7 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
         elif args.bag_dir is not None:
             bag = args.bag_dir / f'{name}-s{seed}'
         else:
-            bag = default_bag(name, seed)
+            bag = default_bag(name, None if args.plant == 'external' else seed)
         check_bag_path(bag)
         bags.append(bag)
     return base, duration, bags
@@ -147,7 +150,8 @@ def print_result(r: RunResult, scenario: Scenario, *, as_json: bool) -> None:
     if as_json:
         print(json.dumps({**r.summary(), 'paper_mse': scenario.sim.paper_mse or None}), flush=True)
         return
-    print(f'{r.scenario} (seed {r.seed}, {r.mode}): {r.samples} samples, {r.duration_s:g} s sim in '
+    how = f'seed {r.seed}' if r.seed is not None else 'plant external'
+    print(f'{r.scenario} ({how}, {r.mode}): {r.samples} samples, {r.duration_s:g} s sim in '
           f'{r.wall_s:.1f} s wall ({r.duration_s / r.wall_s:.1f}x real time)')
     if r.plant_report:
         print(f'  plant: {r.plant_report}')

@@ -95,7 +95,7 @@ class RecorderNode(TsmNode):
             # Recorded where the graph has it (the node's namespace), as rosbag2 would.
             # One offered profile per publisher, as rosbag2 lists them: the run's publishers
             # by the contract (a rig driver's topics have one, the driver).
-            offered = [qos_offered] * max(1, c.publishers_of(topic.name, peers.roles))
+            offered = [qos_offered] * c.offered_profiles(topic.name, peers.roles)
             conn = self.writer.add_connection(c.resolved(topic.name, self.get_namespace()), topic.type,
                                               typestore=typestore, offered_qos_profiles=offered)
             self.counts[topic.name] = 0

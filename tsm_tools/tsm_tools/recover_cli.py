@@ -138,8 +138,10 @@ def recover(bag: Path, out: Path) -> Recovery:
     writer = BagWriter(out, custom=custom)
     writer.open()
     present = {r[1] for r in rows}
-    qos = [rosbag2_qos(c.QOS_DEPTH)]      # what every contract publisher offers
-    conns = {t: writer.add_connection(t, ty, typestore=typestore, offered_qos_profiles=qos)
+    qos = rosbag2_qos(c.QOS_DEPTH)        # what every contract publisher offers
+    roles = [r for r in c.ROLES if r != c.PLANT or custom.get('plant') != 'external']
+    conns = {t: writer.add_connection(t, ty, typestore=typestore, offered_qos_profiles=[qos] * c.offered_profiles(
+                 c.contract_name(t, namespace), roles))
              for t, ty in sorted(types.items()) if t in present}
     for log_time, topic, raw in rows:
         writer.write(conns[topic], log_time, raw)

@@ -79,7 +79,8 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
     if not (math.isfinite(duration) and scenario.plant.period <= duration <= MAX_DURATION):
         raise ValueError(f'duration: {duration} s is not a run (one period is {scenario.plant.period} s, '
                          f'the longest {MAX_DURATION:g} s)')
-    bag = Path(get('bag')) if get('bag') else default_bag(scenario.name, scenario.plant.seed)
+    bag = Path(get('bag')) if get('bag') else default_bag(
+        scenario.name, None if c.PLANT not in SHAPES[shape] else scenario.plant.seed)
     try:
         check_bag_path(bag)
     except CliError as exc:

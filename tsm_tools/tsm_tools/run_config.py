@@ -110,8 +110,11 @@ class RunConfig:
         return path
 
 
-def default_bag(scenario: str, seed: int) -> Path:
-    return Path('bags') / f"{scenario}-s{seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+def default_bag(scenario: str, seed: int | None) -> Path:
+    """bags/<scenario>-s<seed>-<time>; a run against an external plant (no seed):
+    bags/<scenario>-external-<time>."""
+    run = 'external' if seed is None else f's{seed}'
+    return Path('bags') / f"{scenario}-{run}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 def check_bag_path(bag: Path) -> None:

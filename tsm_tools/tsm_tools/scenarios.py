@@ -202,18 +202,24 @@ def load(name_or_path: str, *, overrides: Path | None = None,
     for _, layer in layers[1:]:
         sections = merge(sections, layer)
     try:
-        built, sim = _build(sections)
+        return _scenario(path.stem, sections)
     except ScenarioError as exc:
-        # Name the layer that brought the error in (the scenario, --params, the values).
+        # Name the layer that brought this error in (the scenario, --params, the values):
+        # the first whose merge with those before it gives the same error.
         merged: Mapping[str, Any] = {}
         for where, layer in layers:
             merged = merge(merged, layer)
             try:
-                _build(merged)
-            except ScenarioError as first:
-                raise ScenarioError(f'{where}: {first}') from None
-        raise ScenarioError(f'{path.name}: {exc}') from None
-    scenario = Scenario(name=path.stem, plant=built['tsm_plant'], estimator=built['tsm_estimator'],
+                _scenario(path.stem, merged)
+            except ScenarioError as got:
+                if str(got) == str(exc):
+                    raise ScenarioError(f'{where}: {exc}') from None
+        raise ScenarioError(f'{layers[-1][0]}: {exc}') from None
+
+
+def _scenario(name: str, sections: Mapping[str, Any]) -> Scenario:
+    built, sim = _build(sections)
+    scenario = Scenario(name=name, plant=built['tsm_plant'], estimator=built['tsm_estimator'],
                         controller=built['tsm_controller'], sim=sim,
                         node_parameters={n: sections.get(n, {}) for n in NODES})
     _check_rig(scenario)
@@ -273,4 +279,4 @@ def _check_rig(s: Scenario) -> None:
             values['cpr']['tsm_estimator.tilli.cpr'] = s.estimator.tilli.cpr
     problems = rig.disagreements(values)
     if problems:
-        raise ScenarioError(f'scenario {s.name}: {problems[0]}')
+        raise ScenarioError(problems[0])
