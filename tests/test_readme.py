@@ -177,6 +177,8 @@ def test_the_bag_folder_name_in_bags_readme():
     name = default_bag('experiment', 3).name
     assert re.fullmatch(r'experiment-s3-\d{8}-\d{6}', name)
     assert '`bags/<scenario>-s<seed>-<YYYYmmdd-HHMMSS>/`' in text
+    assert re.fullmatch(r'experiment-external-\d{8}-\d{6}', default_bag('experiment', None).name)
+    assert '`bags/<scenario>-external-<YYYYmmdd-HHMMSS>/`' in text
 
 
 def test_the_python_api_block_runs_as_it_is(tmp_path, monkeypatch):
