@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tsm_tools.sweep import _local, execute, prepare, serial
+from tsm_tools.sweep import cluster, execute, prepare, serial
 from tsm_tools.sweep_spec import parse
 
 SPEC = """\
@@ -38,23 +38,17 @@ def spec(n: int, batch: int):
 
 
 def on_cluster(s, workers: int) -> dict[str, float]:
-    from distributed import Client
     t0 = time.perf_counter()
-    cluster = _local(workers)
-    client = Client(cluster)
-    client.wait_for_workers(workers)
-    started = time.perf_counter() - t0
-    # warm each worker's kernels (loaded from the numba cache), as a long sweep would be
-    client.run(lambda: __import__('tsm_tools.simulator').simulator.run_trial(
-        __import__('tsm_tools.scenarios').scenarios.load('rig-experiment-varied'), 0.1))
-    try:
+    with cluster(None, workers) as client:
+        client.wait_for_workers(workers)
+        started = time.perf_counter() - t0
+        # warm each worker's kernels (loaded from the numba cache), as a long sweep would be
+        client.run(lambda: __import__('tsm_tools.simulator').simulator.run_trial(
+            __import__('tsm_tools.scenarios').scenarios.load('rig-experiment-varied'), 0.1))
         with tempfile.TemporaryDirectory() as d:
             out = Path(d) / 'out'
             prepare(out, s, False)
             timing = execute(s, out, client, progress=False)
-    finally:
-        client.close()
-        cluster.close()
     return {**timing, 'start_s': started}
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from typing import Callable, NoReturn
@@ -28,3 +29,14 @@ def run(prog: str, body: Callable[[], int], *errors: type[BaseException]) -> int
         # The reader went away (`| head`): stop writing, no traceback (Python's signal docs).
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f'{v} must be >= 1')
+    return v

@@ -25,7 +25,7 @@ import yaml
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.cli import CliError, run
 from tsm_tools.scenarios import Scenario, ScenarioError, load
-from tsm_tools.simulator import TrialResult, simulate_batch
+from tsm_tools.simulator import TrialResult, simulate_batch, trial_cost
 
 PROG = 'tsm-compare'
 BASE = 'rig-experiment'
@@ -74,9 +74,7 @@ def _cost(r: TrialResult) -> float:
     """The tuning objective: encoder MSE, for a trial that stays finite and within the
     actuator (a set that clips more than MAX_CLIPPED of its commands is bang-bang, not
     a gain set)."""
-    if r.status != 'ok' or not math.isfinite(r.mse_encoder) or r.saturated_controller > MAX_CLIPPED * r.samples:
-        return math.inf
-    return r.mse_encoder
+    return trial_cost(r.status, r.mse_encoder, r.saturated_controller, r.samples, MAX_CLIPPED)
 
 
 def tune(kind: str, start: dict[str, float], duration: float,

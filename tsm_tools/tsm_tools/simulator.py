@@ -32,6 +32,14 @@ from tsm_tools.scenarios import Scenario
 COLUMNS = loop.COLUMNS
 
 
+def trial_cost(status: str, mse_encoder: float | None, clipped: int, samples: int, max_clipped: float) -> float:
+    """The tuning objective of a trial: its encoder MSE, or inf for one that did not stay
+    finite or clipped more than ``max_clipped`` of its commands (bang-bang, not a gain set)."""
+    if status != 'ok' or mse_encoder is None or not math.isfinite(mse_encoder) or clipped > max_clipped * samples:
+        return math.inf
+    return mse_encoder
+
+
 @dataclass
 class TrialResult:
     """Metrics of one trial (and its series when asked for)."""

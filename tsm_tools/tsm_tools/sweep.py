@@ -16,6 +16,7 @@ started on 127.0.0.1, one single-threaded worker process per core.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -23,10 +24,11 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
-from tsm_msgs_py.params import ParameterError
-from tsm_tools.cli import CliError, run
+from tsm_model import loop
+
+from tsm_tools.cli import CliError, positive_int, run
 from tsm_tools.scenarios import ScenarioError
 from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, Trial, read
 
@@ -34,7 +36,7 @@ PROG = 'tsm-sweep'
 # Beside the parts; a leading '_' keeps them out of a Parquet dataset reader's way.
 SPEC_FILE = '_sweep.yaml'
 RESOLVED_FILE = '_resolved.json'
-STATUS = ('ok', 'unstable', 'non-finite command', 'fault')
+STATUS = (*loop.STATUS, 'fault')     # 'fault': a combination the specs refuse
 
 
 def run_batch(job: Job, trials: Sequence[Trial]) -> dict[str, Any]:
@@ -47,7 +49,7 @@ def run_batch(job: Job, trials: Sequence[Trial]) -> dict[str, Any]:
         try:
             scenarios.append(job.scenario_for(t))
             rows.append(row)
-        except (ScenarioError, ParameterError) as exc:   # a combination the specs refuse: a row
+        except ScenarioError as exc:   # a combination the specs refuse: a row
             rows.append({**row, 'status': 'fault', 'reason': str(exc).splitlines()[0]})
             scenarios.append(None)
     runnable = [s for s in scenarios if s is not None]
@@ -77,7 +79,7 @@ def part_path(out: Path, index: int) -> Path:
 def write_part(out: Path, index: int, spec: SweepSpec, rows: list[dict]) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
-    table = pa.Table.from_pylist(rows, schema=schema(spec, rows))
+    table = pa.Table.from_pylist(rows, schema=schema(spec))
     final = part_path(out, index)
     tmp = final.with_name(f'.{final.name}.tmp')
     pq.write_table(table, tmp)
@@ -85,7 +87,7 @@ def write_part(out: Path, index: int, spec: SweepSpec, rows: list[dict]) -> Path
     return final
 
 
-def schema(spec: SweepSpec, rows: list[dict]):
+def schema(spec: SweepSpec):
     """One fixed schema for every part (axis columns typed from the spec's values)."""
     import pyarrow as pa
     fields = [('trial', pa.int64()), ('controller', pa.string()), ('seed', pa.int64())]
@@ -113,9 +115,8 @@ def done_batches(out: Path, spec: SweepSpec | None = None) -> set[int]:
             raise CliError(f'{out}: {p.name} is not a part of a sweep (part-NNNNNN.parquet); move it out')
         i = int(m.group(1))
         if spec is not None:
-            batches = spec.batches()
-            if i >= len(batches):
-                raise CliError(f'{out}: {p.name} is past the sweep\'s {len(batches)} batches; move it out')
+            if i >= spec.n_batches:
+                raise CliError(f'{out}: {p.name} is past the sweep\'s {spec.n_batches} batches; move it out')
             trials = _part_trials(p)
             if trials is None:
                 aside = p.with_name(f'.{p.stem}.damaged')
@@ -123,7 +124,7 @@ def done_batches(out: Path, spec: SweepSpec | None = None) -> set[int]:
                 print(f'{PROG}: {p.name} is damaged (not readable Parquet): moved to {aside.name}, '
                       f'its batch runs again', file=sys.stderr)
                 continue
-            if trials != [t.trial for t in batches[i]]:
+            if trials != list(spec.batch_trials(i)):
                 raise CliError(f'{out}: {p.name} holds trials {trials[:3]}..., not batch {i}\'s; move it out')
         done.add(i)
     return done
@@ -285,38 +286,33 @@ def _bar(total: int, initial: int, enabled: bool):
                 file=sys.stderr, desc=PROG)
 
 
+@contextlib.contextmanager
+def cluster(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A Dask client for the block (:func:`connect`), closed with its local cluster after."""
+    client, local = connect(scheduler, workers)
+    try:
+        yield client
+    finally:
+        client.close()
+        if local is not None:
+            local.close()
+
+
 def sweep(spec: SweepSpec, out: Path, *, scheduler: str | None = None, workers: int | None = None,
           resume: bool = False, progress: bool = False) -> dict[str, float]:
     """Run a sweep end to end (the API behind the command)."""
-    prepare(out, spec, resume, create=False)
-    client, cluster = connect(scheduler, workers)
-    try:
+    prepare(out, spec, resume, create=False)      # refused before a cluster starts
+    with cluster(scheduler, workers) as client:
         return execute(spec, out, client, progress=progress, done=prepare(out, spec, resume))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def serial(spec: SweepSpec) -> list[dict]:
     """Every row of the sweep in this process, in trial order (the reference for tests)."""
-    rows = []
-    for b in spec.batches():
-        rows += run_batch(spec.job(), b)['rows']
-    return rows
+    job = spec.job()
+    return [row for b in spec.batches() for row in run_batch(job, b)['rows']]
 
 
 # --- command line ----------------------------------------------------------------------
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f'{v} must be >= 1')
-    return v
-
 
 def _run(args: argparse.Namespace) -> int:
     spec = read(Path(args.spec))
@@ -325,22 +321,19 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot:
         from tsm_tools.sweep_report import check_plot_dir
         check_plot_dir(Path(args.plot), out.name)
-    n_batches = len(spec.batches())
+    n_batches = spec.n_batches
     print(f'{PROG}: {len(spec)} trials ({len(spec.controllers)} controllers x {len(spec.points)} points x '
           f'{len(spec.seeds)} seeds) in {n_batches} batches -> {out}'
           + (f'; {len(done)} batches already done' if done else ''), file=sys.stderr)
-    client, cluster = connect(args.scheduler, args.workers)
     try:
-        timing = execute(spec, out, client, progress=not args.no_progress, done=prepare(out, spec, args.resume))
+        with cluster(args.scheduler, args.workers) as client:
+            timing = execute(spec, out, client, progress=not args.no_progress,
+                             done=prepare(out, spec, args.resume))
     except KeyboardInterrupt:
         left = n_batches - len(done_batches(out))
         print(f'{PROG}: error: interrupted: {left} of {n_batches} batches not done; '
               f'finished ones are in {out}, rerun with --resume', file=sys.stderr)
         return 130
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
     table = read_results(out)
     counts = {s: 0 for s in STATUS}
     for s in table.column('status').to_pylist():
@@ -366,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('spec', help='sweep spec (YAML)')
     p.add_argument('--out', required=True, help='results directory (a Parquet dataset)')
     p.add_argument('--scheduler', help='address of a running Dask scheduler (default: a local cluster)')
-    p.add_argument('--workers', type=_positive_int, help='local cluster workers (default: one per core)')
+    p.add_argument('--workers', type=positive_int, help='local cluster workers (default: one per core)')
     p.add_argument('--resume', action='store_true', help='continue an interrupted sweep in --out')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     p.add_argument('--report', action='store_true', help='print the report (tsm-sweep report) at the end')

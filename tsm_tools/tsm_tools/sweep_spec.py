@@ -116,6 +116,14 @@ class SweepSpec:
         t = self.trials()
         return [t[i:i + self.batch] for i in range(0, len(t), self.batch)]
 
+    @property
+    def n_batches(self) -> int:
+        return -(-len(self) // self.batch)
+
+    def batch_trials(self, i: int) -> range:
+        """The trial numbers of batch ``i`` (trials are numbered in order), without building them."""
+        return range(i * self.batch, min(len(self), (i + 1) * self.batch))
+
     def job(self) -> 'Job':
         """What a worker needs to run trials (small, whatever the number of points)."""
         return Job(self.scenario, self.scenario_text, self.duration, dict(self.controllers), self.axes,

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import math
 import os
 import sys
@@ -40,10 +41,11 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from tsm_tools.cli import CliError, run
+from tsm_tools.cli import CliError, positive_int, run
 from tsm_controller.config import KINDS
 from tsm_tools.scenarios import ScenarioError, load
-from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, parse
+from tsm_tools.simulator import trial_cost
+from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, Trial, _bool, _int, _number, parse
 
 PROG = 'tsm-tune'
 # Percentiles pick one configuration's value ('inverted_cdf'), so a failing one (+inf)
@@ -74,25 +76,21 @@ class TuneSpec:
     seed: int
     text: str
 
+    @functools.cached_property
+    def batches(self) -> list[list[Trial]]:
+        """The configuration set's batches (the same for every gain set)."""
+        return self.configurations.batches()
+
     def job(self, gains: Mapping[str, float]) -> Job:
         c = self.configurations
         return Job(c.scenario, c.scenario_text, c.duration, {CANDIDATE: {**self.fixed, **gains}}, c.axes,
                    ('mse_encoder', 'saturated_controller', 'samples'))
 
     def score(self, rows: list[dict]) -> float:
-        vals = []
-        for r in rows:
-            bad = (r['status'] != 'ok' or r['mse_encoder'] is None or not math.isfinite(r['mse_encoder'])
-                   or r['saturated_controller'] > self.max_clipped * r['samples'])
-            vals.append(math.inf if bad else r['mse_encoder'])
+        vals = [trial_cost(r['status'], r['mse_encoder'], r['saturated_controller'], r['samples'], self.max_clipped)
+                for r in rows]
         value = float(OBJECTIVES[self.objective](np.array(vals)))
         return math.inf if math.isnan(value) else value
-
-
-def _num(key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise SpecError(f'{key}: {v!r} is not a finite number')
-    return float(v)
 
 
 def parse_tune(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.')) -> TuneSpec:
@@ -136,10 +134,8 @@ def parse_tune(text: str, *, source: str = 'spec', base_dir: Path | None = Path(
         extra = sorted(set(g) - {'low', 'high', 'log'})
         if extra:
             raise SpecError(f'{key}.{extra[0]}: unknown key (low, high, log)')
-        lo, hi = _num(f'{key}.low', g['low']), _num(f'{key}.high', g['high'])
-        log = g.get('log', False)
-        if not isinstance(log, bool):
-            raise SpecError(f'{key}.log: {log!r} is not true or false')
+        lo, hi = _number(f'{key}.low', g['low']), _number(f'{key}.high', g['high'])
+        log = _bool(f'{key}.log', g.get('log', False))
         prefix = str(name).split('.', 1)[0]
         if prefix == 'reference':
             raise SpecError(f'{key}: the reference is the task, not a gain')
@@ -164,13 +160,10 @@ def parse_tune(text: str, *, source: str = 'spec', base_dir: Path | None = Path(
     objective = raw.get('objective', 'worst')
     if objective not in OBJECTIVES:
         raise SpecError(f'objective: {objective!r} is not one of {", ".join(OBJECTIVES)}')
-    max_clipped = _num('max_clipped', raw.get('max_clipped', 0.01))
+    max_clipped = _number('max_clipped', raw.get('max_clipped', 0.01))
     if not 0 <= max_clipped <= 1:
         raise SpecError(f'max_clipped: {max_clipped} is not a share between 0 and 1')
-    trials, seed = raw.get('trials', 50), raw.get('seed', 0)
-    for key, v in (('trials', trials), ('seed', seed)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == 'trials' else 0):
-            raise SpecError(f'{key}: {v!r} is not an integer >= {1 if key == "trials" else 0}')
+    trials, seed = _int('trials', raw.get('trials', 50), 1), _int('seed', raw.get('seed', 0))
     return TuneSpec(configurations, dict(fixed), tuple(gains), objective, max_clipped, trials, seed, text)
 
 
@@ -178,7 +171,7 @@ def evaluate(spec: TuneSpec, gains: Mapping[str, float], client) -> float:
     """The objective of one gain set: every configuration, in batches on the cluster."""
     from tsm_tools.sweep import run_batch
     job = spec.job(gains)
-    futures = [client.submit(run_batch, job, b, pure=False) for b in spec.configurations.batches()]
+    futures = [client.submit(run_batch, job, b, pure=False) for b in spec.batches]
     rows = [r for f in futures for r in f.result()['rows']]
     return spec.score(rows)
 
@@ -280,31 +273,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--params', required=True, help='where to write the best gains (ROS 2 parameter file)')
     p.add_argument('--storage', help='Optuna storage URL (default: sqlite:///PARAMS.db beside --params)')
     p.add_argument('--study', help='study name (default: the spec file name)')
-    p.add_argument('--trials', type=int, help="finished trials to reach (default: the spec's)")
+    p.add_argument('--trials', type=positive_int, help="finished trials to reach (default: the spec's)")
     p.add_argument('--scheduler', help='address of a running Dask scheduler (default: a local cluster)')
-    p.add_argument('--workers', type=int, help='local cluster workers (default: one per core)')
+    p.add_argument('--workers', type=positive_int, help='local cluster workers (default: one per core)')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
 
     def body() -> int:
-        from tsm_tools.sweep import connect
+        from tsm_tools.sweep import cluster
         from tsm_tools.sweep_spec import read_text
         path = Path(args.spec)
         spec = parse_tune(read_text(path), source=str(path), base_dir=path.parent)
         if args.trials is not None:
-            if args.trials < 1:
-                raise CliError(f'--trials {args.trials}: must be >= 1')
             spec = dataclasses.replace(spec, trials=args.trials)
-        if args.workers is not None and args.workers < 1:
-            raise CliError(f'--workers {args.workers}: must be >= 1')
         out = Path(args.params)
         check_params_path(out, args.storage)
         storage = args.storage or f'sqlite:///{out.with_suffix(".db").resolve()}'
         name = args.study or path.stem
-        client, cluster = connect(args.scheduler, args.workers)
         try:
-            study = tune(spec, client, storage=storage, study_name=name, progress=not args.no_progress,
-                         given=args.storage is not None)
+            with cluster(args.scheduler, args.workers) as client:
+                study = tune(spec, client, storage=storage, study_name=name, progress=not args.no_progress,
+                             given=args.storage is not None)
         except KeyboardInterrupt:
             import optuna
             study = optuna.load_study(study_name=name, storage=storage)
@@ -312,10 +301,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f'{PROG}: error: interrupted after {len(_finished(study))} finished trials'
                   + (f'; the best so far is in {out}' if kept else '') + '; rerun to resume', file=sys.stderr)
             return 130
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
         _write_best(spec, study, out)
         print(f'{PROG}: wrote {out}; study in {storage}', file=sys.stderr)
         return 0
