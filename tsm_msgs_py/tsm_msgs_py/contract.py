@@ -211,10 +211,16 @@ def resolved(name: str, namespace: str = '/') -> str:
     return name if ns == '/' else ns + name
 
 
-def clock_remap(namespace: str) -> list[str]:
-    """The --ros-args remap a node of a namespaced graph needs for its sim time."""
+def clock_remaps(namespace: str) -> tuple[tuple[str, str], ...]:
+    """The remap (from, to) a node of a namespaced graph needs for its sim time: /clock is
+    absolute in rclpy's TimeSource, so it is moved under the namespace."""
     ns = check_namespace(namespace)
-    return [] if ns == '/' else ['-r', f'{CLOCK}:={ns}{CLOCK}']
+    return () if ns == '/' else ((CLOCK, f'{ns}{CLOCK}'),)
+
+
+def clock_remap(namespace: str) -> list[str]:
+    """The same as --ros-args."""
+    return [arg for a, b in clock_remaps(namespace) for arg in ('-r', f'{a}:={b}')]
 
 
 def contract_name(recorded: str, namespace: str = '/') -> str:

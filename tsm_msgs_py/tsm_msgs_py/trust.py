@@ -47,6 +47,14 @@ def new_key() -> str:
     return os.urandom(32).hex()
 
 
+def run_env(signed: bool, environ: dict | None = None) -> dict[str, str]:
+    """The key variable for the nodes of a run: the one in the environment (a signing rig
+    driver shares it), else a new one; none for an unsigned run."""
+    if not signed:
+        return {}
+    return {KEY_ENV: (os.environ if environ is None else environ).get(KEY_ENV) or new_key()}
+
+
 def load_key(environ: dict | None = None) -> bytes | None:
     """The run key from the environment, or None when the run is unsigned."""
     text = (os.environ if environ is None else environ).get(KEY_ENV, '')

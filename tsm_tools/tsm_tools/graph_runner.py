@@ -28,7 +28,7 @@ from tsm_tools.analysis import mse
 from tsm_tools.bag import tracking
 from tsm_tools.cli import CliError
 from tsm_tools.domains import Domain
-from tsm_tools.run_config import RunConfig
+from tsm_tools.run_config import LOOP_ROLES, RunConfig, check_bag_path
 from tsm_tools.scenarios import Scenario
 
 PROG = 'tsm-launch'
@@ -228,15 +228,15 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     ``external``: no simulated plant; estimator, controller and recorder run against a
     plant or rig driver started elsewhere (realtime), and the run ends when the recorder
     holds the last sample."""
-    roles = tuple(r for r in c.ROLES if r != c.PLANT) if external else c.ROLES
-    if external and mode != 'realtime':
-        raise CliError('--plant external runs in realtime (lockstep needs the simulated plant\'s /clock)')
-    namespace = c.check_namespace(namespace)
+    roles = LOOP_ROLES if external else c.ROLES
     bag = bag.resolve()
-    if bag.exists():
-        raise CliError(f'bag {bag} exists already; choose another --bag')
+    try:
+        config = RunConfig(scenario, mode=mode, duration=duration, bag=bag, namespace=namespace, roles=roles)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    namespace = config.namespace
+    check_bag_path(bag)
     bag.parent.mkdir(parents=True, exist_ok=True)
-    config = RunConfig(scenario, mode=mode, duration=duration, bag=bag, namespace=namespace, roles=roles)
     domain = Domain(domain_id, namespace)
     work = Path(tempfile.mkdtemp(prefix='tsm-run-'))
     params_file = config.write(work)
@@ -245,8 +245,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     # The run's key: its nodes act only on each other's messages (tsm_msgs_py.trust).
     # One given in the environment is used (a signing rig driver shares it); else a new one.
     env.pop(trust.KEY_ENV, None)
-    if signed:
-        env[trust.KEY_ENV] = os.environ.get(trust.KEY_ENV) or trust.new_key()
+    env.update(trust.run_env(signed))
     graph = Graph(params_file, work, env, keep_fds=(domain.fd,), namespace=namespace, roles=roles)
     bar = None
     t_start = time.monotonic()

@@ -21,7 +21,8 @@ from tsm_tools.bag import BagError
 from tsm_tools.cli import CliError, fail
 from tsm_tools.domains import DOMAIN_ID_MAX
 from tsm_tools.graph_runner import STOP, Interrupted, RunFailed, RunResult, run_graph
-from tsm_tools.run_config import MAX_DURATION, SEED_MAX, check_bag_path, default_bag
+from tsm_tools.run_config import (
+    LOOP_ROLES, SEED_MAX, check_bag_path, check_duration, check_mode, check_seed, default_bag)
 from tsm_tools.scenarios import Scenario, ScenarioError, available, load
 
 PROG = 'tsm-launch'
@@ -60,20 +61,29 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Path]]:
-    """Every argument checked before a process starts: the scenario, duration and each bag."""
-    if args.duration is not None and not (math.isfinite(args.duration) and 0 < args.duration <= MAX_DURATION):
-        raise CliError(f'--duration must be a finite number of seconds > 0 and <= {MAX_DURATION:g} '
-                       f'(got {args.duration})')
+def _checked(what: str, check) -> None:
+    """A run_config check, its error worded after the argument."""
+    try:
+        check()
+    except ValueError as exc:
+        raise CliError(f'{what} {exc}') from None
+
+
+def check_arguments(args: argparse.Namespace) -> tuple[float, list[tuple[Scenario, Path]]]:
+    """Every argument checked before a process starts: the duration, and each run's
+    scenario (seeded) and bag."""
+    if args.duration is not None:      # against the shortest period before the scenario is read
+        _checked('--duration', lambda: check_duration(args.duration, 0.0))
     if args.trials < 1:
         raise CliError(f'--trials must be >= 1 (got {args.trials})')
-    if args.seed is not None and not 0 <= args.seed <= SEED_MAX:
-        raise CliError(f'--seed must be between 0 and {SEED_MAX} (got {args.seed})')
+    if args.seed is not None:
+        _checked('--seed', lambda: check_seed(args.seed))
     if args.domain_id is not None and not 0 <= args.domain_id <= DOMAIN_ID_MAX:
         raise CliError(f'--domain-id must be between 0 and {DOMAIN_ID_MAX} (got {args.domain_id})')
-    if args.plant == 'external' and args.mode == 'lockstep':
-        raise CliError('--plant external runs in realtime (lockstep needs the simulated plant\'s /clock)')
-    args.mode = args.mode or ('realtime' if args.plant == 'external' else 'lockstep')
+    external = args.plant == 'external'
+    args.mode = args.mode or ('realtime' if external else 'lockstep')
+    roles = LOOP_ROLES if external else c.ROLES
+    _checked('--plant external' if external else '--mode', lambda: check_mode(args.mode, roles))
     try:
         args.namespace = c.check_namespace(args.namespace)
     except ValueError as exc:
@@ -91,10 +101,8 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
     if first + args.trials - 1 > SEED_MAX:
         raise CliError(f'--seed {first} with --trials {args.trials} runs past the largest seed {SEED_MAX}')
     duration = base.sim.duration if args.duration is None else args.duration
-    period = base.plant.period
-    if duration < period * (1 - 1e-9):
-        raise CliError(f'--duration {duration:g} s is shorter than one control period ({period:g} s)')
-    if args.plant == 'external' and args.trials > 1:
+    _checked('--duration', lambda: check_duration(duration, base.plant.period))
+    if external and args.trials > 1:
         raise CliError('--trials runs seeds of the simulated plant; with --plant external start one run '
                        'per run of the driver')
     if args.bag is not None and args.bag_dir is not None:
@@ -105,18 +113,17 @@ def check_arguments(args: argparse.Namespace) -> tuple[Scenario, float, list[Pat
     if args.bag_dir is not None and (args.bag_dir.exists() or args.bag_dir.is_symlink()) \
             and not args.bag_dir.is_dir():
         raise CliError(f'--bag-dir {args.bag_dir} is not a directory')
-    bags = []
-    for trial in range(args.trials):
-        seed, name = first + trial, base.name
+    runs = []
+    for seed in range(first, first + args.trials):
         if args.bag is not None:
             bag = args.bag
         elif args.bag_dir is not None:
-            bag = args.bag_dir / f'{name}-s{seed}'
+            bag = args.bag_dir / f'{base.name}-s{seed}'
         else:
-            bag = default_bag(name, None if args.plant == 'external' else seed)
+            bag = default_bag(base.name, None if external else seed)
         check_bag_path(bag)
-        bags.append(bag)
-    return base, duration, bags
+        runs.append((base.with_seed(seed), bag))
+    return duration, runs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -125,10 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, STOP)
     signal.signal(signal.SIGINT, STOP)
     try:
-        base, duration, bags = check_arguments(args)
-        first = base.plant.seed if args.seed is None else args.seed
-        for trial, bag in enumerate(bags):
-            scenario = base.with_seed(first + trial)
+        duration, runs = check_arguments(args)
+        for scenario, bag in runs:
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
                                grace=args.grace, signed=not args.unsigned, namespace=args.namespace,

@@ -8,7 +8,6 @@ class, :class:`tsm_tools.run_config.RunConfig`, writes both).
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -17,7 +16,8 @@ from pathlib import Path
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_tools.cli import CliError
-from tsm_tools.run_config import MAX_DURATION, SEED_MAX, RunConfig, check_bag_path, default_bag
+from tsm_tools.run_config import (
+    MODES, RunConfig, check_bag_path, check_duration, check_mode, check_seed, default_bag)
 from tsm_tools.scenarios import load
 
 # Graph shapes: which roles a launch file starts. "loop" is the estimator, the controller
@@ -57,11 +57,11 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
     get = lambda k: args.get(k) or dict((a, d) for a, d, _ in ARGUMENTS)[k]   # noqa: E731
     namespace = c.check_namespace(get('namespace'))
     mode = get('mode')
-    if mode not in ('lockstep', 'realtime'):
-        raise ValueError(f'mode: {mode!r} is not lockstep or realtime')
-    if shape == 'loop' and mode == 'lockstep':
-        raise ValueError('the loop shape runs against a plant or rig started elsewhere: mode:=realtime '
-                         '(lockstep needs the simulated plant\'s /clock)')
+    try:
+        check_mode(mode, SHAPES[shape])
+    except ValueError as exc:
+        what = 'mode' if mode not in MODES else 'the loop shape runs against a plant or rig started elsewhere'
+        raise ValueError(f'{what}: {exc}') from None
     params = Path(get('params')) if get('params') else None
     scenario = load(get('scenario'), overrides=params, namespace=namespace)
     if get('seed'):
@@ -69,16 +69,19 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
             seed = int(get('seed'))
         except ValueError:
             raise ValueError(f'seed: {get("seed")!r} is not an integer') from None
-        if not 0 <= seed <= SEED_MAX:
-            raise ValueError(f'seed: {seed} is not between 0 and {SEED_MAX}')
+        try:
+            check_seed(seed)
+        except ValueError as exc:
+            raise ValueError(f'seed: {exc}') from None
         scenario = scenario.with_seed(seed)
     try:
         duration = float(get('duration')) if get('duration') else scenario.sim.duration
     except ValueError:
         raise ValueError(f'duration: {get("duration")!r} is not a number of seconds') from None
-    if not (math.isfinite(duration) and scenario.plant.period <= duration <= MAX_DURATION):
-        raise ValueError(f'duration: {duration} s is not a run (one period is {scenario.plant.period} s, '
-                         f'the longest {MAX_DURATION:g} s)')
+    try:
+        check_duration(duration, scenario.plant.period)
+    except ValueError as exc:
+        raise ValueError(f'duration: {duration} s is not a run ({exc})') from None
     bag = Path(get('bag')) if get('bag') else default_bag(
         scenario.name, None if c.PLANT not in SHAPES[shape] else scenario.plant.seed)
     try:
@@ -88,16 +91,14 @@ def graph_nodes(shape: str, args: dict[str, str], *, work: Path | None = None) -
     config = RunConfig(scenario, mode=mode, duration=duration, bag=bag.resolve(), namespace=namespace,
                        roles=SHAPES[shape], launched_by='ros2 launch')
     file = config.write(work or Path(tempfile.mkdtemp(prefix='tsm-launch-')))
-    remaps = () if namespace == '/' else ((c.CLOCK, namespace + c.CLOCK),)
+    remaps = c.clock_remaps(namespace)
     unsigned = get('unsigned').lower()
     if unsigned not in ('true', 'false'):
         raise ValueError(f'unsigned: {unsigned!r} is not true or false')
     if unsigned == 'true':
         if os.environ.get(trust.KEY_ENV):
             raise ValueError(f'unsigned:=true with {trust.KEY_ENV} set: unset it (the nodes would sign with it)')
-        env = {}
-    else:      # the run's nodes act on each other's (and a signing driver's) messages only
-        env = {trust.KEY_ENV: os.environ.get(trust.KEY_ENV) or trust.new_key()}
+    env = trust.run_env(signed=unsigned == 'false')
     return [NodeSpec(*PACKAGES[role], c.NODE_NAMES[role], namespace, str(file), remaps, env)
             for role in SHAPES[shape]]
 

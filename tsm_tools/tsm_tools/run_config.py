@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tempfile
 import time
 from dataclasses import dataclass
@@ -25,8 +26,31 @@ from tsm_tools.scenarios import Scenario, merge
 # Longest run accepted [s sim]: 10 days, 8.64e7 samples at 100 Hz.
 MAX_DURATION = 864000.0
 SEED_MAX = 2**31 - 1
-# The recorder's values of a run that are not the scenario's (its bag, its metadata).
-_RECORDER_OWN = ('bag', 'metadata')
+MODES = ('lockstep', 'realtime')
+# The roles of a run against a plant or rig driver started elsewhere.
+LOOP_ROLES = tuple(r for r in c.ROLES if r != c.PLANT)
+
+
+def check_duration(duration: float, period: float) -> None:
+    """A run's length: finite, at least one control period, at most MAX_DURATION (ValueError,
+    worded to follow the argument's name)."""
+    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
+        raise ValueError(f'must be a finite number of seconds > 0 and <= {MAX_DURATION:g} (got {duration})')
+    if duration < period * (1 - 1e-9):
+        raise ValueError(f'{duration:g} s is shorter than one control period ({period:g} s)')
+
+
+def check_seed(seed: int) -> None:
+    if not 0 <= seed <= SEED_MAX:
+        raise ValueError(f'must be between 0 and {SEED_MAX} (got {seed})')
+
+
+def check_mode(mode: str, roles: tuple[str, ...]) -> None:
+    """The time mode, and that a run without the simulated plant is realtime."""
+    if mode not in MODES:
+        raise ValueError(f'{mode!r} is not lockstep or realtime')
+    if c.PLANT not in roles and mode != 'realtime':
+        raise ValueError('runs in realtime without the simulated plant (lockstep needs its /clock)')
 
 
 class _NoAliases(yaml.SafeDumper):
@@ -52,6 +76,18 @@ class RunConfig:
     namespace: str = '/'
     roles: tuple[str, ...] = c.ROLES
     launched_by: str = 'tsm-launch'
+
+    def __post_init__(self) -> None:
+        """What every front-end (tsm-launch, ros2 launch, run_graph) would otherwise check
+        each on its own: ValueError naming the field. The namespace is normalized."""
+        for name, check in (('mode', lambda: check_mode(self.mode, self.roles)),
+                            ('namespace', lambda: object.__setattr__(
+                                self, 'namespace', c.check_namespace(self.namespace))),
+                            ('duration', lambda: check_duration(self.duration, self.scenario.plant.period))):
+            try:
+                check()
+            except ValueError as exc:
+                raise ValueError(f'{name}: {exc}') from None
 
     @property
     def external(self) -> bool:
@@ -79,11 +115,13 @@ class RunConfig:
             out['tsm_recorder']['final_topics'] = awaited
         return {c.NODE_NAMES[r]: out[c.NODE_NAMES[r]] for r in c.ROLES if r in self.roles}
 
-    def metadata(self) -> dict[str, str]:
-        """The bag's custom_data (strings): what ran, and every node's parameters."""
+    def metadata(self, sections: dict[str, dict[str, Any]] | None = None) -> dict[str, str]:
+        """The bag's custom_data (strings): what ran, and every node's parameters (those of
+        ``sections`` when given: the ones being written)."""
         s = self.scenario
-        given = {node: {k: v for k, v in p.items() if node != 'tsm_recorder' or k not in _RECORDER_OWN}
-                 for node, p in self.sections().items()}
+        # The recorder's bag path is where, not what, it recorded.
+        given = {node: {k: v for k, v in p.items() if node != 'tsm_recorder' or k != 'bag'}
+                 for node, p in (sections or self.sections()).items()}
         parameters = json.dumps(given, sort_keys=True)
         meta = {'scenario': s.name, 'mode': self.mode, 'plant': 'external' if self.external else 'simulated',
                 'controller': s.controller.kind, 'estimator': s.estimator.kind,
@@ -99,7 +137,7 @@ class RunConfig:
         """The ROS 2 parameter file of the run, one section per node, keyed by the node's
         fully qualified name (rcl matches a section to a node by it)."""
         sections = self.sections()
-        sections['tsm_recorder']['metadata'] = json.dumps(self.metadata())
+        sections['tsm_recorder']['metadata'] = json.dumps(self.metadata(sections))
         prefix = '' if self.namespace == '/' else self.namespace + '/'
         return {prefix + node: {'ros__parameters': p} for node, p in sections.items()}
 
