@@ -19,16 +19,14 @@ import sys
 import time
 
 import rclpy
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.actuator import CommandHold
-from tsm_msgs_py.cdr import encode_joint_state
 from tsm_msgs_py.diagnostics import EventLog
-from tsm_msgs_py.guard import InputGuard
+from tsm_msgs_py.guard import InputGuard, Signer
 
 PERIOD = 0.01
 RESOLUTION = 2 * math.pi / (4 * 3600)         # the encoders' quadrature counts
@@ -45,7 +43,7 @@ def main() -> int:
     load_pub = node.create_publisher(JointState, c.endpoint(c.LOADCELLS), qos)
     diag = node.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
     guard = InputGuard(node, 'command', c.COMMAND, EventLog(node, diag), key)
-    hold = CommandHold(round(PERIOD * 1e9), max_age=5, u_max=1.0)
+    hold = CommandHold(c.sample_ns(1, PERIOD), max_age=5, u_max=1.0)
     state = {'y': 0.0, 'yd': 0.0, 'k': 0}
 
     def on_command(raw: bytes) -> None:
@@ -57,12 +55,8 @@ def main() -> int:
 
     node.create_subscription(JointState, c.endpoint(c.COMMAND), on_command, qos, raw=True)
     heard: set[str] = set()
-    ready = QoSProfile(depth=len(c.ROLES), reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(String, c.endpoint(c.READY), lambda m: heard.add(m.data), ready)
-
-    def sign(topic: str, raw: bytes) -> bytes:
-        return raw if key is None else trust.sign(key, topic, raw)
+    node.create_subscription(String, c.endpoint(c.READY), lambda m: heard.add(m.data), c.ready_qos())
+    encode = Signer(key).joint_state
 
     deadline = time.monotonic() + 120
     while not heard >= {c.ESTIMATOR, c.CONTROLLER, c.RECORDER}:
@@ -73,14 +67,13 @@ def main() -> int:
     start = time.monotonic()
     while state['k'] < samples:
         k = state['k']
-        ns = k * round(PERIOD * 1e9)
+        ns = c.sample_ns(k, PERIOD)
         y = state['y']
         reading = round(y / RESOLUTION) * RESOLUTION
         hold.published(ns)
-        enc_pub.publish(sign(c.ENCODERS, encode_joint_state(ns, c.ENCODER_NAMES, position=(reading, reading))))
+        enc_pub.publish(encode(c.ENCODERS, ns, c.ENCODER_NAMES, position=(reading, reading)))
         tension = 10.0 + hold.u / 0.025 / 2
-        load_pub.publish(sign(c.LOADCELLS, encode_joint_state(ns, c.LOADCELL_NAMES,
-                                                               effort=(20.0 - tension, tension))))
+        load_pub.publish(encode(c.LOADCELLS, ns, c.LOADCELL_NAMES, effort=(20.0 - tension, tension)))
         state['k'] = k + 1
         while time.monotonic() < start + (k + 1) * PERIOD:    # commands come in meanwhile
             rclpy.spin_once(node, timeout_sec=max(0.0, start + (k + 1) * PERIOD - time.monotonic()))

@@ -87,7 +87,7 @@ class ControllerNode(TsmNode):
     def watchdog_status(self) -> Status:
         values = {'tripped': self.tripped, 'trips': self.trips,
                   'last_estimate_ns': -1 if self.last_ns is None else self.last_ns,
-                  **{f'rejected_{k}': v for k, v in self.guard.counts.items()}}
+                  **self.guard.rejected()}
         if self.tripped:
             return c.WARN, 'tripped: zero torque', values
         if self.last_ns is None:

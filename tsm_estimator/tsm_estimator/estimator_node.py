@@ -49,7 +49,7 @@ class EstimatorNode(TsmNode):
 
     def input_status(self) -> Status:
         values = {'estimates': self.published, 'last_stamp_ns': self.last[0] if self.last else -1,
-                  **{f'rejected_{k}': v for k, v in self.guard.counts.items()}}
+                  **self.guard.rejected()}
         if self.guard.total:
             return c.WARN, f'{self.guard.total} encoder messages rejected', values
         return c.OK, f'{self.config.kind}: {self.published} estimates', values

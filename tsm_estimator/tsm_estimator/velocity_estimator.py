@@ -18,7 +18,9 @@ from tsm_model.engine import python
 from tsm_model.estimators import Estimate, EstimatorCoeffs, dead_zone  # noqa: F401  (re-exported)
 from tsm_msgs_py.params import ParamGroup, spec
 
-_reset, _update = python(model.reset), python(model.update)
+_reset = python(model.reset)
+# Each kind's own update kernel, bound once (the node calls it twice a sample).
+_UPDATES = {model.TILLI: python(model.tilli), model.EULER: python(model.euler), model.LOWPASS: python(model.lowpass)}
 
 
 class VelocityEstimator(Protocol):
@@ -38,6 +40,7 @@ class _KernelEstimator:
     KIND: int
 
     def __init__(self, params=None) -> None:
+        self._update = _UPDATES[self.KIND]
         self.reconfigure(params or self.Params())
         self.reset()
 
@@ -49,7 +52,7 @@ class _KernelEstimator:
         _reset(self.KIND, self._s, position)
 
     def update(self, position: float) -> Estimate:
-        return Estimate(*_update(self.KIND, self.coeffs, self._s, position))
+        return Estimate(*self._update(self.coeffs, self._s, position))
 
 
 @dataclass(frozen=True)

@@ -131,6 +131,10 @@ SUBSCRIBES = {
     CONTROLLER: (ESTIMATE,),
     RECORDER: SAMPLE_TOPICS + (DIAGNOSTICS,),
 }
+# What a rig's driver publishes in the plant's place: the encoders always, the loadcells
+# if it has them (README "A rig in place of the plant").
+DRIVER_PUBLISHES = (ENCODERS,)
+DRIVER_MAY_PUBLISH = (LOADCELLS,)
 READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
 RUN_FINISHED = 'plant:finished'   # on READY, by the plant after its last sample: the others exit
 
@@ -157,8 +161,7 @@ STATUS_LINE_MAX = 4096
 def status_line(node: str, event: str, **fields: Any) -> bytes:
     """One line of the status channel; refuses an event or fields the contract does not name."""
     import json
-    if event not in STATUS_EVENTS or set(fields) != set(STATUS_EVENTS[event]):
-        raise ContractError('status', f'status {event!r} with {sorted(fields)} is not in the contract')
+    _check_status(event, fields)
     line = (json.dumps({'node': node, 'event': event, **fields}, allow_nan=False) + '\n').encode()
     if len(line) > STATUS_LINE_MAX:
         raise ContractError('status', f'status line of {len(line)} bytes is over {STATUS_LINE_MAX}')
@@ -175,9 +178,13 @@ def parse_status(line: str | bytes) -> tuple[str, str, dict[str, Any]]:
     if not isinstance(obj, dict) or not isinstance(obj.get('node'), str):
         raise ContractError('status', f'not a status line: {str(line)[:80]!r}')
     node, event = obj.pop('node'), obj.pop('event', None)
-    if event not in STATUS_EVENTS or set(obj) != set(STATUS_EVENTS[event]):
-        raise ContractError('status', f'status {event!r} with {sorted(obj)} is not in the contract')
+    _check_status(event, obj)
     return node, event, obj
+
+
+def _check_status(event: Any, fields: dict[str, Any]) -> None:
+    if event not in STATUS_EVENTS or set(fields) != set(STATUS_EVENTS[event]):
+        raise ContractError('status', f'status {event!r} with {sorted(fields)} is not in the contract')
 
 
 # Namespaces. The names above are the contract's names, as a graph in the root namespace
@@ -243,7 +250,7 @@ def offered_profiles(topic: str, peers: Sequence[str]) -> int:
     """How many publishers a bag lists for ``topic`` (rosbag2 lists one QoS profile per
     publisher): the run's by the contract; without the plant, a driver's for the
     topics it publishes (encoders, loadcells)."""
-    driver = PLANT not in peers and topic in (ENCODERS, LOADCELLS)
+    driver = PLANT not in peers and topic in DRIVER_PUBLISHES + DRIVER_MAY_PUBLISH
     return max(1, publishers_of(topic, peers) + driver)
 
 
@@ -257,6 +264,14 @@ def qos_profile() -> Any:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(depth=QOS_DEPTH, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def ready_qos() -> Any:
+    """The QoS of READY: reliable, transient local, one message a role (late joiners hear
+    every announcement; needs rclpy)."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=len(ROLES), reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def message_class(type_name: str) -> Any:

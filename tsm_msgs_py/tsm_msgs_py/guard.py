@@ -56,6 +56,10 @@ class InputGuard:
     def total(self) -> int:
         return sum(self.counts.values())
 
+    def rejected(self) -> dict[str, int]:
+        """The counts as /diagnostics values: rejected_<kind>."""
+        return {f'rejected_{k}': v for k, v in self.counts.items()}
+
     def read(self, raw: bytes, names: Sequence[str], fields: Sequence[str], *, report_ns: int,
              after_ns: int | None = None, until_ns: int | None = None
              ) -> tuple[int, list[tuple[float, ...]]] | None:
@@ -102,6 +106,6 @@ class InputGuard:
                                            'further ones are counted, not logged')
         if n == 1 or n % 100 == 0:
             self.events.report(report_ns, 1, f'{self.what} rejected: {kind}',
-                               {f'rejected_{k}': v for k, v in self.counts.items()})
+                               self.rejected())
 
 

@@ -6,7 +6,6 @@ import time
 from typing import Any, Callable
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from tsm_msgs_py import contract, trust
@@ -27,8 +26,7 @@ class ReadyGate:
                  on_all_ready: Callable[[], None] | None = None,
                  on_run_end: Callable[[], None] | None = None) -> None:
         self.node, self.role, self.peers = node, role, peers
-        qos = QoSProfile(depth=len(contract.ROLES), reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = contract.ready_qos()
         self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
         self.heard: set[str] = set()
         node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
@@ -70,34 +68,31 @@ class ReadyGate:
 
     def missing(self) -> str:
         """Whom this node still waits for, in words."""
-        roles = self.peers.roles
-        if not self.announced:
-            for topic, pub in self.publishers.items():
-                want = contract.subscribers_of(topic, roles)
-                if topic not in _EVENTS and pub.get_subscription_count() < want:
-                    readers = ', '.join(r for r in roles if topic in contract.SUBSCRIBES[r])
-                    return f'{readers} to read {pub.topic_name} ({pub.get_subscription_count()} of {want} there)'
-            for topic, sub in self.subscriptions.items():
-                if sub.get_publisher_count() < contract.publishers_of(topic, roles):
-                    writers = ', '.join(r for r in roles if topic in contract.PUBLISHES[r])
-                    return f'{writers} to publish {sub.topic_name}'
-        absent = [r for r in roles if r not in self.heard]
+        short = None if self.announced else self.shortfall()
+        if short is not None:
+            return short
+        absent = [r for r in self.peers.roles if r not in self.heard]
         return 'peers ' + ', '.join(absent) + ' to announce themselves on ' + contract.READY
 
-    def wired(self) -> bool:
+    def shortfall(self) -> str | None:
+        """The first endpoint not yet wired to its peers, in words; None when all are."""
         roles = self.peers.roles
         # An event topic's subscriber (the recorder) waits for every publisher, so a safety
         # event in the first sample is recorded; its publishers do not wait for the
         # subscriber, which may be recording other topics only.
         for topic, pub in self.publishers.items():
-            if topic in _EVENTS:
-                continue
-            if pub.get_subscription_count() < contract.subscribers_of(topic, roles):
-                return False
+            want = contract.subscribers_of(topic, roles)
+            if topic not in _EVENTS and pub.get_subscription_count() < want:
+                readers = ', '.join(r for r in roles if topic in contract.SUBSCRIBES[r])
+                return f'{readers} to read {pub.topic_name} ({pub.get_subscription_count()} of {want} there)'
         for topic, sub in self.subscriptions.items():
             if sub.get_publisher_count() < contract.publishers_of(topic, roles):
-                return False
-        return True
+                writers = ', '.join(r for r in roles if topic in contract.PUBLISHES[r])
+                return f'{writers} to publish {sub.topic_name}'
+        return None
+
+    def wired(self) -> bool:
+        return self.shortfall() is None
 
     def poll(self) -> bool:
         """Announce when wired; True once every peer has announced too."""

@@ -171,7 +171,7 @@ class TsmPlant:
             self._s = [0.0] * n
             self._work = [[0.0] * n for _ in range(model.N_WORK)]
             self.tones = self.configuration.tone_rows
-        self._sampled: tuple[int, float, dict[str, float]] | None = None   # step, s_c, terms
+        self._sampled: tuple | None = None   # step, s_c, terms, actuator (x, x', x'')
         self._ydd = 0.0          # the held acceleration (docs: tsm_model.plant)
         self._u = 0.0
         self._h = self.params.period / self.params.substeps
@@ -249,15 +249,16 @@ class TsmPlant:
         self._ydd = float(held)
         self.step_index += 1
 
-    def _sample(self) -> tuple[float, dict[str, float]]:
-        """s_c and the right-hand side's terms at the current sample, evaluated once a sample
-        (truth and measurement both need them)."""
+    def _sample(self) -> tuple[float, dict[str, float], tuple[float, float, float]]:
+        """s_c, the right-hand side's terms and the actuator's (x, x', x'') at the current
+        sample, evaluated once a sample (truth and measurement both need them)."""
         if self._sampled is None or self._sampled[0] != self.step_index:
             t = self.t
             sc = self.configuration.scale(t)
             values = self._terms(self._fr, self._jp, self._rc, t, t, self._s, self._ydd, self._u, sc)
-            self._sampled = (self.step_index, sc, dict(zip(model.TERMS, (float(v) for v in values))))
-        return self._sampled[1], self._sampled[2]
+            actuator = tuple(float(v) for v in _actuator(self._jp, self._rc, self._s, self._ydd))
+            self._sampled = (self.step_index, sc, dict(zip(model.TERMS, (float(v) for v in values))), actuator)
+        return self._sampled[1:]
 
     def terms(self) -> dict[str, float]:
         """The right-hand side's terms at the current sample (tsm_model.plant.TERMS)."""
@@ -266,9 +267,8 @@ class TsmPlant:
     def truth(self) -> Truth:
         """Ground truth at the current sample t_k."""
         t = self.t
-        sc, terms = self._sample()
+        sc, terms, (x, xd, xdd) = self._sample()
         y, yd, zeta = self.state
-        x, xd, xdd = (float(v) for v in _actuator(self._jp, self._rc, self._s, self._ydd))
         ydd = terms['ydd'] if self._rc.compliant else self._ydd
         return Truth(t=t, y=y, yd=yd, ydd=ydd, x=x, xd=xd, xdd=xdd, zeta=zeta,
                      friction=terms['friction'], distal_torque=terms['distal_torque'],
@@ -279,8 +279,7 @@ class TsmPlant:
 
     def measure(self) -> Measurement:
         """Encoder and loadcell readings at the current sample t_k."""
-        terms = self._sample()[1]
+        _, terms, (x, _, _) = self._sample()
         t1, t2 = self.loadcells.read(terms['tension_1'], terms['tension_2'])
-        x = float(_actuator(self._jp, self._rc, self._s, self._ydd)[0])
         return Measurement(t=self.t, actuator=self.actuator_encoder.read(x),
                            joint=self.joint_encoder.read(self.state[0]), tension_1=t1, tension_2=t2)

@@ -175,17 +175,23 @@ def custom_data(bag: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in custom.items()}
 
 
+def run_file_data(bag: Path) -> dict[str, str] | None:
+    """The run's metadata as the recorder wrote it at the start (the run file beside the
+    .mcap), or None if it cannot be read."""
+    from tsm_tools.bag_writer import RUN_FILE
+    try:
+        custom = json.loads((Path(bag) / RUN_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else None
+
+
 def bag_namespace(bag: Path) -> str:
     """The namespace of the graph that recorded the bag ('/' when not recorded): from
     metadata.yaml, or from the run file beside the .mcap when metadata.yaml is missing."""
     custom = custom_data(bag)
     if not custom and not (Path(bag) / 'metadata.yaml').is_file():
-        from tsm_tools.bag_writer import RUN_FILE
-        try:
-            custom = json.loads((Path(bag) / RUN_FILE).read_text())
-        except (OSError, ValueError):
-            custom = {}
-        custom = custom if isinstance(custom, dict) else {}
+        custom = run_file_data(bag) or {}
     ns = str(custom.get('namespace', '/'))
     try:
         return c.check_namespace(ns)

@@ -110,11 +110,10 @@ class Graph:
     def __init__(self, params_file: Path, work: Path, env: dict[str, str],
                  keep_fds: tuple[int, ...] = (), namespace: str = '/', roles: tuple[str, ...] = c.ROLES) -> None:
         self.nodes: dict[str, NodeProcess] = {}
-        self.progress = (0, 0, 0.0)       # plant: sample, samples, wall s
+        self.progress = (0, 0.0)          # plant: sample, wall s since its start
         self.recorded_ns = -1             # recorder: every awaited topic holds samples up to this
         self.report = ''                  # plant: its summary once it finished
         self.refused = 0                  # recorder: messages it refused
-        self.bad_status = 0               # status lines that were not the contract's
         # Each node dies with this process (node_support.die_with_parent reads this) and
         # writes its status to one pipe (contract.STATUS_FD_ENV).
         read_end, write_end = os.pipe()
@@ -145,20 +144,17 @@ class Graph:
         for line in stream:
             try:
                 node, event, f = c.parse_status(line)
-            except c.ContractError:
-                self.bad_status += 1
+            except c.ContractError:      # not the contract's: ignored
                 continue
             role = roles.get(node)
             if role == c.PLANT and event == 'progress':
-                self.progress = (int(f['sample']), int(f['samples']), float(f['wall_s']))
+                self.progress = (int(f['sample']), float(f['wall_s']))
             elif role == c.PLANT and event == 'finished':
                 self.report = str(f['summary'])
             elif role == c.RECORDER and event == 'recorded':
                 self.recorded_ns = int(f['stamp_ns'])
             elif role == c.RECORDER and event == 'refused':
                 self.refused = int(f['count'])
-            else:
-                self.bad_status += 1
         stream.close()
 
     def stop(self, roles=None, *, grace: float = 10.0) -> None:
@@ -361,7 +357,7 @@ def _watch_simulated(graph: 'Graph', bar, bag: Path, period: float, start_timeou
         if quit_early and not graph.report:
             failed, died_at = quit_early[0], time.monotonic()
             continue
-        k, n, wall = graph.progress
+        k, wall = graph.progress
         if k == 0 and time.monotonic() - t_start > start_timeout:
             raise RunFailed(f'the graph did not start within {start_timeout:g} s '
                             f'(nodes never all ready)\n{plant.tail()}')

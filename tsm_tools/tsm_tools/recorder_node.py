@@ -103,6 +103,8 @@ class RecorderNode(TsmNode):
                                            self._writer_for(topic.name, conn), qos, raw=True)
             self.gate.subscriptions[topic.name] = sub
         self.closed = False
+        self.complete = False       # every awaited topic got its last sample (the run ended as planned)
+        self.held_ns = -1           # every awaited topic holds all samples up to this stamp
         self.last_message = 0.0
         self.foreign = 0      # refused: not signed with this run's key, or past its last sample
 
@@ -145,7 +147,7 @@ class RecorderNode(TsmNode):
             if stamp > latest.get(topic, -1):
                 latest[topic] = stamp
                 if len(latest) == len(self.expected_topics):
-                    done = min(latest.values())
+                    self.held_ns = done = min(latest.values())
                     if done - self.progress_ns >= 50 * 10_000_000 or (final and done == final):
                         self.progress_ns = done
                         self.progress_pub.publish(c.clock(done))
@@ -155,10 +157,12 @@ class RecorderNode(TsmNode):
                 reached.add(topic)
                 if len(reached) == len(self.expected_topics):
                     self.get_logger().info('the final sample is in on every topic: finalizing')
+                    self.complete = True
                     self.finish(0)
             elif expected and counts[topic] == expected and all(
                     counts[t] >= expected for t in self.expected_topics):
                 self.get_logger().info(f'{expected} samples on every topic: finalizing')
+                self.complete = True
                 self.finish(0)
 
         return on_message
@@ -168,13 +172,9 @@ class RecorderNode(TsmNode):
             self.closed = True
             # Whether the run ended as planned: an interrupted one keeps its planned
             # duration in duration_s, and says here what it holds (tsm-analyze flags it).
-            complete = bool(self.expected_topics) and (
-                len(self.reached) == len(self.expected_topics) if self.params.final_stamp_ns else
-                bool(self.params.expected_samples) and all(
-                    self.counts[t] >= self.params.expected_samples for t in self.expected_topics))
-            self.writer.set_custom_data('run_complete', 'true' if complete else 'false')
-            held = min(self.latest.values()) if len(self.latest) == len(self.expected_topics) and self.latest else -1
-            self.writer.set_custom_data('recorded_until_s', repr(max(held, 0) / 1e9) if held >= 0 else '')
+            self.writer.set_custom_data('run_complete', 'true' if self.complete else 'false')
+            held = self.held_ns
+            self.writer.set_custom_data('recorded_until_s', repr(held / 1e9) if held >= 0 else '')
             self.writer.close()
             if self.foreign:
                 self.get_logger().warning(f'refused {self.foreign} messages: not signed with this run\'s '

@@ -18,7 +18,6 @@ damage among them there is no chunk to resume at.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,10 +26,11 @@ from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
 
-from tsm_tools.bag import BagError, check_types, custom_data, mcap_files
-from tsm_tools.bag_writer import RUN_FILE, BagWriter, rosbag2_qos
+from tsm_tools.bag import BagError, check_types, custom_data, mcap_files, run_file_data
+from tsm_tools.bag_writer import BagWriter, rosbag2_qos
 from tsm_tools.cli import CliError, fail
 from tsm_tools.mcap_scan import McapFormatError, Scan, scan
+from tsm_tools.run_config import LOOP_ROLES
 
 PROG = 'tsm-bag-recover'
 
@@ -46,16 +46,11 @@ class Recovery:
 def run_metadata(bag: Path, notes: list[str]) -> dict[str, str]:
     """The run's metadata: tsm-run.json (written at start), else metadata.yaml's custom_data;
     if neither can be read, none (said in ``notes``)."""
-    run_file = bag / RUN_FILE if bag.is_dir() else None
-    if run_file is not None and run_file.is_file():
-        try:
-            custom = json.loads(run_file.read_text())
-        except (ValueError, OSError):
-            custom = None
-        if isinstance(custom, dict):
-            return {str(k): str(v) for k, v in custom.items()}
     if not bag.is_dir():
         return {}
+    custom = run_file_data(bag)
+    if custom is not None:
+        return custom
     try:
         return custom_data(bag)
     except BagError as exc:     # a damaged metadata.yaml does not stop the messages coming back
@@ -139,7 +134,7 @@ def recover(bag: Path, out: Path) -> Recovery:
     writer.open()
     present = {r[1] for r in rows}
     qos = rosbag2_qos(c.QOS_DEPTH)        # what every contract publisher offers
-    roles = [r for r in c.ROLES if r != c.PLANT or custom.get('plant') != 'external']
+    roles = LOOP_ROLES if custom.get('plant') == 'external' else c.ROLES
     conns = {t: writer.add_connection(t, ty, typestore=typestore, offered_qos_profiles=[qos] * c.offered_profiles(
                  c.contract_name(t, namespace), roles))
              for t, ty in sorted(types.items()) if t in present}

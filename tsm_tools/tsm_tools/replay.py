@@ -86,7 +86,6 @@ def main(argv: list[str] | None = None) -> int:
 def replay(messages, types, args) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
     rclpy.init()
     node = rclpy.create_node('tsm_replay')
@@ -98,8 +97,7 @@ def replay(messages, types, args) -> int:
         clock_pub = node.create_publisher(c.message_class(c.CLOCK_TYPE), c.resolved(c.CLOCK, ns), qos) \
             if args.clock else None
         heard: set[str] = set()
-        ready_qos = QoSProfile(depth=len(c.ROLES), reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        ready_qos = c.ready_qos()
         node.create_subscription(String, c.resolved(c.READY, ns), lambda m: heard.add(m.data), ready_qos)
         ex = SingleThreadedExecutor()
         ex.add_node(node)

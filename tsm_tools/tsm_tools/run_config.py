@@ -110,8 +110,8 @@ class RunConfig:
                              'peers': peers, 'expect_clock': lockstep},
         }
         if self.external:     # what a driver and the loop publish; a driver's loadcells are optional
-            awaited = [c.ENCODERS, c.ESTIMATE, c.REFERENCE, c.COMMAND, c.CONTROLLER_STATE]
-            out['tsm_recorder']['topics'] = awaited + [c.LOADCELLS, c.DIAGNOSTICS]
+            awaited = [t for t in c.SAMPLE_TOPICS if t in c.DRIVER_PUBLISHES or c.publishers_of(t, self.roles)]
+            out['tsm_recorder']['topics'] = awaited + [*c.DRIVER_MAY_PUBLISH, c.DIAGNOSTICS]
             out['tsm_recorder']['final_topics'] = awaited
         return {c.NODE_NAMES[r]: out[c.NODE_NAMES[r]] for r in c.ROLES if r in self.roles}
 
