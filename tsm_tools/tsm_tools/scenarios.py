@@ -15,7 +15,7 @@ import functools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import yaml
 
@@ -180,18 +180,7 @@ def load(name_or_path: str, *, overrides: Path | None = None,
          namespace: str = '/') -> Scenario:
     """Load a scenario by name (``experiment``) or by file path, with an optional override
     file and then optional override ``values`` ({node: {parameter: value}}, checked alike)."""
-    path = Path(name_or_path)
-    if text is not None:       # a scenario file's content, read elsewhere (a sweep's worker)
-        sections = _sections(copy.deepcopy(_parse_yaml(text, path)), path, namespace)
-    elif not path.suffix or name_or_path in available():
-        path = scenario_dir() / f'{name_or_path}.yaml'
-        if not path.is_file():
-            raise ScenarioError(
-                f"unknown scenario {name_or_path!r}: choose one of {', '.join(available())}")
-    elif not path.is_file():
-        raise ScenarioError(f'scenario file {path} does not exist')
-    if text is None:
-        sections = _sections(_read_yaml(path), path, namespace)
+    path, sections = base(name_or_path, text=text, namespace=namespace)
     layers: list[tuple[str, Mapping[str, Any]]] = [(path.name, sections)]
     if overrides is not None:
         if not overrides.is_file():
@@ -199,6 +188,29 @@ def load(name_or_path: str, *, overrides: Path | None = None,
         layers.append((f'{overrides} (over {path.name})', _sections(_read_yaml(overrides), overrides, namespace)))
     if values:
         layers.append((f'the values given (over {path.name})', values))
+    return compose(path, layers)
+
+
+def base(name_or_path: str, *, text: str | None = None, namespace: str = '/') -> tuple[Path, dict[str, Any]]:
+    """A scenario file's path and its node sections for ``namespace``, before any override
+    (``text``: the file's content, read elsewhere, as a sweep's worker has it)."""
+    path = Path(name_or_path)
+    if text is not None:
+        return path, _sections(copy.deepcopy(_parse_yaml(text, path)), path, namespace)
+    if not path.suffix or name_or_path in available():
+        path = scenario_dir() / f'{name_or_path}.yaml'
+        if not path.is_file():
+            raise ScenarioError(
+                f"unknown scenario {name_or_path!r}: choose one of {', '.join(available())}")
+    elif not path.is_file():
+        raise ScenarioError(f'scenario file {path} does not exist')
+    return path, _sections(_read_yaml(path), path, namespace)
+
+
+def compose(path: Path, layers: Sequence[tuple[str, Mapping[str, Any]]]) -> Scenario:
+    """The scenario of ``path`` from its sections and the layers over them, merged in order
+    (each layer named for the errors: (where, {node: values})). The layers are not changed."""
+    sections = layers[0][1]
     for _, layer in layers[1:]:
         sections = merge(sections, layer)
     try:

@@ -23,6 +23,7 @@ numbered in a fixed order (controller, then point, then seed), so a sweep can re
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import math
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ import numpy as np
 import yaml
 
 from tsm_msgs_py.params import flatten
+from tsm_tools import scenarios
 from tsm_tools.scenarios import NODES, Scenario, ScenarioError, available, load, read_sections, scenario_dir
 
 METRICS = ('mse_encoder', 'mse_truth', 'max_abs_error_encoder', 'max_abs_error_truth', 'rms_torque',
@@ -148,13 +150,25 @@ class Job:
     axes: tuple[Axis, ...]
     metrics: tuple[str, ...]
 
+    @functools.cached_property
+    def _base(self) -> tuple[Path, dict[str, Any]]:
+        """The base scenario's sections, read once per job (a worker's batch)."""
+        return scenarios.base(self.scenario, text=self.scenario_text)
+
+    @functools.cached_property
+    def _axes(self) -> dict[str, Axis]:
+        return {a.name: a for a in self.axes}
+
     def scenario_for(self, trial: Trial) -> Scenario:
-        """The trial's scenario: base, controller values, axis values, seed."""
-        return load(self.scenario, values=self.values_for(trial), text=self.scenario_text).with_seed(trial.seed)
+        """The trial's scenario: base, controller values, axis values, seed (as
+        ``scenarios.load(values=...)`` gives it)."""
+        path, sections = self._base
+        return scenarios.compose(path, [(path.name, sections), (f'the values given (over {path.name})',
+                                                                 self.values_for(trial))]).with_seed(trial.seed)
 
     def values_for(self, trial: Trial) -> dict[str, dict[str, Any]]:
         values: dict[str, dict[str, Any]] = {'tsm_controller': dict(self.controllers[trial.controller])}
-        by_name = {a.name: a for a in self.axes}
+        by_name = self._axes
         for name, v in trial.point:
             a = by_name[name]
             values.setdefault(a.node, {})[a.parameter] = a.actual(v)
