@@ -82,8 +82,12 @@ def write_part(out: Path, index: int, spec: SweepSpec, rows: list[dict]) -> Path
     table = pa.Table.from_pylist(rows, schema=schema(spec))
     final = part_path(out, index)
     tmp = final.with_name(f'.{final.name}.tmp')
-    pq.write_table(table, tmp)
-    os.replace(tmp, final)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, final)
+    except BaseException:       # Ctrl+C mid-write too: no half-written file is left behind
+        tmp.unlink(missing_ok=True)
+        raise
     return final
 
 
