@@ -1,6 +1,7 @@
 """The hand-written CDR codec against rosbags' serializer and rclpy's (de)serializer."""
 
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -180,3 +181,105 @@ def test_event_log_stamps_in_order():
     for ns in (50, 20, 70):
         log.report(ns, 1, 'x', {})
     assert [c.stamp_to_ns(d.header.stamp) for d in pub.sent] == [50, 50, 70]
+
+
+# -- the fast path: JointStateShape and InputGuard.read against the general decode ---------
+SHAPED = [layout for layout in LAYOUTS if all(len(v) in (0, len(layout[0])) for v in layout[1:])]
+
+
+def general_read(raw, names, fields):
+    """What decode_joint_state and contract.fields make of ``raw``: a result or the error kind."""
+    try:
+        msg = decode_joint_state(raw)
+        return msg.stamp_ns, [c.fields(msg, names, f) for f in fields]
+    except CdrError:
+        return 'malformed'
+    except c.ContractError as exc:
+        return exc.kind
+
+
+@pytest.mark.parametrize('names,position,velocity,effort', SHAPED)
+def test_a_shape_encodes_the_bytes_of_encode_joint_state(names, position, velocity, effort):
+    from tsm_msgs_py.cdr import JointStateShape
+    shape = JointStateShape(names, len(position), len(velocity), len(effort))
+    assert shape.encode(STAMP, position, velocity, effort) == encode_joint_state(
+        STAMP, names, position=position, velocity=velocity, effort=effort)
+    with pytest.raises(ValueError, match=r'expected \(\d, \d, \d\) values'):
+        shape.encode(STAMP, position + (1.0,), velocity, effort)
+    with pytest.raises(ValueError, match='holds 0 or'):
+        JointStateShape(('a', 'b'), 1)
+
+
+def mutations(raw: bytes, rng: np.random.Generator, n: int):
+    """``raw`` with a few bytes changed, cut or grown: n variants."""
+    for _ in range(n):
+        b = bytearray(raw)
+        kind = rng.integers(4)
+        if kind == 0:
+            for i in rng.integers(0, len(b), rng.integers(1, 4)):
+                b[i] = rng.integers(256)
+        elif kind == 1:
+            b = b[:rng.integers(0, len(b))]
+        elif kind == 2:
+            b += bytes(rng.integers(0, 256, rng.integers(1, 17), dtype=np.uint8))
+        else:       # one value made non-finite, if the message has values
+            i = len(b) - 8 * int(rng.integers(1, 4))
+            if i > 24:
+                b[i:i + 8] = struct.pack('<d', [math.nan, math.inf, -math.inf][rng.integers(3)])
+        yield bytes(b)
+
+
+@pytest.mark.parametrize('names,position,velocity,effort', SHAPED)
+def test_a_shape_reads_what_the_general_decode_reads_or_leaves_it_to_it(names, position, velocity, effort):
+    """The fast path never gives another result: for its own shape (signed or not) the
+    general decode's; for anything else None, so the general decode names the defect."""
+    from tsm_msgs_py import trust
+    from tsm_msgs_py.cdr import JointStateShape
+    fields = tuple(f for f, v in zip(c.JOINT_STATE_FIELDS, (position, velocity, effort)) if v)
+    shape = JointStateShape(names, len(position), len(velocity), len(effort), frame_id_len=trust.TAG_LEN)
+    raw = encode_joint_state(STAMP, names, position=position, velocity=velocity, effort=effort)
+    signed = trust.sign(bytes(32), c.COMMAND, raw)
+    rng = np.random.default_rng(7)
+    fast = 0
+    for message in [raw, signed, *mutations(raw, rng, 300), *mutations(signed, rng, 300)]:
+        got = shape.read(message)
+        if got is not None:
+            fast += 1
+            assert got == general_read(message, names, fields)
+    finite = all(math.isfinite(x) for x in position + velocity + effort)
+    assert shape.read(raw) is not None if finite else shape.read(raw) is None
+    assert fast > (2 if finite else -1)      # the fast path is taken, mutated stamps included
+    other = encode_joint_state(STAMP, names + ('x',), position=position + (1.0,) * bool(position))
+    assert shape.read(other) is None
+
+
+def test_input_guard_gives_the_general_result_for_every_message():
+    """InputGuard.read, fast path or not, signed or not: the general decode's values, or the
+    rejection it would count."""
+    from tsm_msgs_py import trust
+    from tsm_msgs_py.diagnostics import EventLog
+    from tsm_msgs_py.guard import InputGuard
+    key = bytes(range(32))
+    rng = np.random.default_rng(11)
+    cases = [(c.COMMAND_NAMES, ('effort',), dict(effort=(0.5,))),
+             (c.ENCODER_NAMES, ('position',), dict(position=(0.25, -1.0))),
+             (c.ESTIMATE_NAMES, ('position', 'velocity', 'effort'),
+              dict(position=(1.0, 2.0), velocity=(3.0, 4.0), effort=(5.0, 6.0))),
+             (c.ESTIMATE_NAMES, ('velocity', 'position'), dict(position=(1.0, 2.0), velocity=(3.0, 4.0)))]
+    for names, fields, values in cases:
+        for k in (None, key):
+            node = _Node()
+            guard = InputGuard(node, 'x', c.COMMAND, EventLog(node, _Pub()), k)
+            raw = encode_joint_state(STAMP, names, **values)
+            base = raw if k is None else trust.sign(k, c.COMMAND, raw)
+            for message in [base, *mutations(base, rng, 400)]:
+                before = dict(guard.counts)
+                got = guard.read(message, names, fields, report_ns=0)
+                if k is not None and not trust.verify(k, c.COMMAND, message):
+                    want = 'unauthenticated'
+                else:
+                    want = general_read(message, names, fields)
+                if isinstance(want, str):
+                    assert got is None and guard.counts[want] == before.get(want, 0) + 1
+                else:
+                    assert got == want

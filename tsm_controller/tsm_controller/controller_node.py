@@ -54,6 +54,10 @@ class ControllerNode(TsmNode):
         self.gate.subscriptions[c.ESTIMATE] = self.sub
         key = run_key()
         self.signer = Signer(key)
+        self.command = self.signer.writer(c.COMMAND, c.COMMAND_NAMES, effort=True)
+        self.write_reference = self.signer.writer(c.REFERENCE, c.REFERENCE_NAMES, position=True, velocity=True,
+                                                  effort=True)
+        self.write_state = self.signer.writer(c.CONTROLLER_STATE, (), position=True)  # named at the first update
         self.events = EventLog(self, self.diag)
         self.period_ns = c.sample_ns(1, self.config.period)
         self.guard = InputGuard(self, 'estimate', c.ESTIMATE, self.events, key,
@@ -132,8 +136,7 @@ class ControllerNode(TsmNode):
                                {'trips': self.trips, 'last_estimate_ns': self.last_ns})
         if not self.sim_time:
             return
-        self.pubs[c.COMMAND].publish(self.signer.joint_state(c.COMMAND, stamp_ns, c.COMMAND_NAMES,
-                                                             effort=(0.0,)))
+        self.pubs[c.COMMAND].publish(self.command(stamp_ns, effort=(0.0,)))
 
     def known_ns(self, now: float) -> int:
         """The newest sim time this node knows: its /clock, or its last estimate plus wall time since."""
@@ -197,14 +200,13 @@ class ControllerNode(TsmNode):
         ref = self.reference.sample(ns / 1e9)
         fb = Feedback(actuator=Estimate(pos[0], vel[0], acc[0]), joint=Estimate(pos[1], vel[1], acc[1]))
         u = self.controller.update(ref, fb)
-        enc = self.signer.joint_state
-        self.pubs[c.COMMAND].publish(enc(c.COMMAND, ns, c.COMMAND_NAMES, effort=(u,)))
-        self.pubs[c.REFERENCE].publish(enc(
-            c.REFERENCE, ns, c.REFERENCE_NAMES, position=(ref.position,), velocity=(ref.velocity,),
-            effort=(ref.acceleration,)))
+        pubs = self.pubs
+        pubs[c.COMMAND].publish(self.command(ns, effort=(u,)))
+        pubs[c.REFERENCE].publish(self.write_reference(ns, (ref.position,), (ref.velocity,), (ref.acceleration,)))
         diag = self.controller.diagnostics()
-        self.pubs[c.CONTROLLER_STATE].publish(enc(c.CONTROLLER_STATE, ns, tuple(diag),
-                                                  position=tuple(diag.values())))
+        if tuple(diag) != self.write_state.shape.names:
+            self.write_state = self.signer.writer(c.CONTROLLER_STATE, tuple(diag), position=True)
+        pubs[c.CONTROLLER_STATE].publish(self.write_state(ns, tuple(diag.values())))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -35,7 +35,8 @@ class EstimatorNode(TsmNode):
         self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
         self.gate.subscriptions[c.ENCODERS] = self.sub
         key = run_key()
-        self.signer = Signer(key)
+        self.write = Signer(key).writer(c.ESTIMATE, c.ESTIMATE_NAMES, position=True, velocity=True, effort=True)
+        self.publish = self.pub.publish
         self.period_ns = c.sample_ns(1, self.config.period)
         events = EventLog(self, self.diag)
         self.guard = InputGuard(self, 'encoder message', c.ENCODERS, events, key,
@@ -80,9 +81,8 @@ class EstimatorNode(TsmNode):
         self.last, self.last_wall = (ns, x_a, x_j), now
         a, j = self.actuator.update(x_a), self.joint.update(x_j)
         self.published += 1
-        self.pub.publish(self.signer.joint_state(
-            c.ESTIMATE, ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
-            velocity=(a.velocity, j.velocity), effort=(a.acceleration, j.acceleration)))
+        self.publish(self.write(ns, (a.position, j.position), (a.velocity, j.velocity),
+                                (a.acceleration, j.acceleration)))
 
 
 def main(args: list[str] | None = None) -> int:

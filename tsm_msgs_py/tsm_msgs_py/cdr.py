@@ -15,7 +15,9 @@ velocity, effort (each: 4-aligned uint32 count, then 8-aligned float64 values).
 
 from __future__ import annotations
 
+import operator
 import struct
+from math import isfinite
 from typing import NamedTuple, Sequence
 
 ENCAPSULATION = b'\x00\x01\x00\x00'
@@ -83,6 +85,96 @@ def encode_joint_state(stamp_ns: int, names: Sequence[str], *, position: Sequenc
         else:
             parts.append(head)
     return b''.join(parts)
+
+
+class JointStateShape:
+    """One shape of JointState, its bytes worked out once: the names, and how many values
+    each of position, velocity and effort holds (0 or one per name).
+
+    The loop nodes publish and read their few shapes through this: one struct call a
+    message instead of walking the layout (a callback runs with cold caches, where every
+    Python step costs several times what it costs in a loop). ``encode`` gives exactly
+    :func:`encode_joint_state`'s bytes; ``read`` gives what :func:`decode_joint_state`
+    and ``contract.fields`` would for a message of this shape with an empty frame_id or
+    an ASCII one of ``frame_id_len`` characters (a run's tag, which its reader checks) and
+    finite values, and None for anything else: decode that the general way, which names
+    the defect.
+    """
+
+    def __init__(self, names: Sequence[str], position: int = 0, velocity: int = 0, effort: int = 0,
+                 *, frame_id_len: int = 0) -> None:
+        self.names = tuple(names)
+        self.counts = (position, velocity, effort)
+        if any(n not in (0, len(self.names)) for n in self.counts):
+            raise ValueError(f'a field holds 0 or {len(self.names)} values, not {self.counts}')
+        self._head = _prefix(self.names)         # frame_id '' and the names
+        fmt, off = [], 8 + len(self._head)
+        for n in self.counts:
+            pad = _pad(off, 4)
+            fmt.append(f'{pad}xI')
+            off += pad + 4
+            if n:
+                pad = _pad(off, 8)
+                fmt.append(f'{pad}x{n}d')
+                off += pad + 8 * n
+        self._pack = struct.Struct(f'<4siI{len(self._head)}s' + ''.join(fmt)).pack
+        # Read: everything after the frame_id block, whose length is a multiple of 8 for an
+        # empty frame_id and for a tag (trust), so the rest lies alike behind either.
+        rest = struct.Struct(f'<{len(self._head) - 8}s' + ''.join(fmt))
+        self._unpack_from = rest.unpack_from
+        names_block = self._head[8:]
+        self._expect = (names_block, *self.counts)
+        self._checks = operator.itemgetter(0, *self._check_index())
+        # By message length: where the rest starts, the frame_id's length word, its NUL.
+        self._frames = {}
+        for n in {0, frame_id_len}:
+            block = 4 + n + 1
+            block += _pad(8 + block, 4)
+            if block % 8:
+                raise ValueError(f'a frame_id of {n} characters would move the names\' alignment')
+            self._frames[12 + block + rest.size] = (12 + block, _U32.pack(n + 1), 16 + n)
+        self._fields = [(i, i + n) for i, n in self._value_index() if n]
+
+    def _check_index(self) -> list[int]:
+        out, i = [], 1
+        for n in self.counts:
+            out.append(i)
+            i += 1 + n
+        return out
+
+    def _value_index(self) -> list[tuple[int, int]]:
+        return [(i + 1, n) for i, n in zip(self._check_index(), self.counts)]
+
+    def encode(self, stamp_ns: int, position: Sequence[float] = (), velocity: Sequence[float] = (),
+               effort: Sequence[float] = ()) -> bytes:
+        """The bytes of a message of this shape with an empty frame_id."""
+        sec, nsec = divmod(stamp_ns, 1_000_000_000)
+        p, v, e = self.counts
+        if len(position) != p or len(velocity) != v or len(effort) != e:
+            raise ValueError(f'{self.names}: expected {self.counts} values, got '
+                             f'{(len(position), len(velocity), len(effort))}')
+        return self._pack(ENCAPSULATION, sec, nsec, self._head, p, *position, v, *velocity, e, *effort)
+
+    def read(self, raw: bytes) -> tuple[int, list[tuple[float, ...]]] | None:
+        """(stamp ns, the values of each non-empty field in order), or None if ``raw`` is
+        not of this shape, has a frame_id other than empty or ``frame_id_len`` long, or
+        holds a non-finite value."""
+        frame = self._frames.get(len(raw))
+        if frame is None:
+            return None
+        body, word, nul = frame
+        if raw[:2] != ENCAPSULATION[:2] or raw[12:16] != word or raw[nul] or not raw[16:nul].isascii():
+            return None
+        parts = self._unpack_from(raw, body)
+        if self._checks(parts) != self._expect:
+            return None
+        values = [parts[a:b] for a, b in self._fields]
+        for field in values:
+            for x in field:
+                if not isfinite(x):
+                    return None
+        sec, nsec = _STAMP.unpack_from(raw, 4)
+        return sec * 1_000_000_000 + nsec, values
 
 
 def encode_clock(stamp_ns: int) -> bytes:

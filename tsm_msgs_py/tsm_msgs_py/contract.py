@@ -71,6 +71,7 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
 DIAGNOSTIC_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 
+JOINT_STATE_FIELDS = ('position', 'velocity', 'effort')   # a JointState's value fields, in order
 ENCODER_NAMES = ('actuator', 'joint')
 LOADCELL_NAMES = ('tendon_1', 'tendon_2')
 TRUTH_NAMES = ('joint', 'actuator')

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Sequence
 
 from tsm_msgs_py import contract, trust
-from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_joint_state
+from tsm_msgs_py.cdr import CdrError, JointStateShape, decode_joint_state, encode_joint_state
 from tsm_msgs_py.diagnostics import EventLog
 from tsm_msgs_py.params import ParameterError
 from tsm_msgs_py.stamps import JumpFollower
@@ -17,13 +17,36 @@ if TYPE_CHECKING:
     from rclpy.node import Node
 
 
+class Writer:
+    """Encodes the messages of one shape a node publishes on one topic, signed with the
+    run's key if there is one: ``writer(stamp_ns, position=..., velocity=..., effort=...)``."""
+
+    def __init__(self, key: bytes | None, topic: str, shape: JointStateShape) -> None:
+        self.shape = shape
+        self._encode = shape.encode
+        self._sign = None if key is None else trust.Tag(key, topic).sign
+
+    def __call__(self, stamp_ns: int, position: Sequence[float] = (), velocity: Sequence[float] = (),
+                 effort: Sequence[float] = ()) -> bytes:
+        raw = self._encode(stamp_ns, position, velocity, effort)
+        return raw if self._sign is None else self._sign(raw)
+
+
 class Signer:
-    """Encodes the JointStates a node publishes, signed with the run's key if there is one."""
+    """Makes the :class:`Writer` of each topic a node publishes, with the run's key if there is one."""
 
     def __init__(self, key: bytes | None) -> None:
         self.key = key
 
+    def writer(self, topic: str, names: Sequence[str], *, position: bool = False, velocity: bool = False,
+               effort: bool = False) -> Writer:
+        """A writer of JointStates on ``topic`` with ``names`` and one value a name in each
+        field asked for."""
+        n = len(names)
+        return Writer(self.key, topic, JointStateShape(names, n * position, n * velocity, n * effort))
+
     def joint_state(self, topic: str, stamp_ns: int, names: Sequence[str], **fields: Sequence[float]) -> bytes:
+        """One message of any shape (tools and tests; the nodes keep a :meth:`writer`)."""
         raw = encode_joint_state(stamp_ns, names, **fields)
         return raw if self.key is None else trust.sign(self.key, topic, raw)
 
@@ -34,6 +57,9 @@ def run_key() -> bytes | None:
         return trust.load_key()
     except trust.RunKeyError as exc:
         raise ParameterError(str(exc)) from None
+
+
+_UNSEEN = object()
 
 
 class InputGuard:
@@ -49,6 +75,8 @@ class InputGuard:
                  key: bytes | None = None, *, resync_period_ns: int | None = None) -> None:
         self.node, self.what, self.topic, self.events, self.key = node, what, topic, events, key
         self.counts: dict[str, int] = {}
+        self._verify = None if key is None else trust.Tag(key, topic).verify
+        self._shapes: dict[tuple[tuple[str, ...], tuple[str, ...]], JointStateShape | None] = {}
         # Following a real jump past the stamp window (contract.STAMP_RESYNC); None: never.
         self.follow = None if resync_period_ns is None else JumpFollower(resync_period_ns)
 
@@ -70,20 +98,25 @@ class InputGuard:
         values, a stamp not after ``after_ns`` or after ``until_ns``. ``report_ns`` is the
         node's time, for the report.
         """
-        if self.key is not None and not trust.verify(self.key, self.topic, raw):
+        if self._verify is not None and not self._verify(raw):
             self.reject('unauthenticated', 'not signed with this run\'s key', report_ns)
             return None
-        try:
-            msg = decode_joint_state(raw)
-        except CdrError as exc:
-            self.reject('malformed', str(exc), report_ns)
-            return None
-        ns = msg.stamp_ns
-        try:
-            values = [contract.fields(msg, names, f) for f in fields]
-        except contract.ContractError as exc:
-            self.reject(exc.kind, str(exc), report_ns)
-            return None
+        shape = self._shapes.get((names, fields), _UNSEEN)
+        if shape is _UNSEEN:
+            shape = self._shape(names, fields)
+        got = None if shape is None else shape.read(raw)   # the graph's shape; others the general way
+        if got is None:
+            try:
+                msg = decode_joint_state(raw)
+            except CdrError as exc:
+                self.reject('malformed', str(exc), report_ns)
+                return None
+            try:
+                got = msg.stamp_ns, [contract.fields(msg, names, f) for f in fields]
+            except contract.ContractError as exc:
+                self.reject(exc.kind, str(exc), report_ns)
+                return None
+        ns, values = got
         if after_ns is not None and ns <= after_ns:
             self.reject('stamp', f'stamp {ns} ns is not after {after_ns} ns', report_ns)
             return None
@@ -97,6 +130,16 @@ class InputGuard:
         if self.follow is not None:
             self.follow.accepted()
         return ns, values
+
+    def _shape(self, names: Sequence[str], fields: Sequence[str]) -> JointStateShape | None:
+        """The shape the graph publishes ``fields`` of ``names`` in (the fast path of
+        :meth:`read`), or None for fields out of contract order."""
+        shape = None
+        if tuple(f for f in contract.JOINT_STATE_FIELDS if f in fields) == tuple(fields):
+            shape = JointStateShape(names, *(len(names) * (f in fields) for f in contract.JOINT_STATE_FIELDS),
+                                    frame_id_len=trust.TAG_LEN if self._verify is not None else 0)
+        self._shapes[tuple(names), tuple(fields)] = shape
+        return shape
 
     def reject(self, kind: str, detail: str, report_ns: int) -> None:
         n = self.counts.get(kind, 0) + 1

@@ -34,7 +34,8 @@ _TAG_FRAME = struct.pack('<I', TAG_LEN + 1)
 _TAG_TAIL = b'\x00' * 4                             # the NUL and 3 bytes pad: 24 bytes in all
 _HEAD = 12                                          # encapsulation + stamp
 _BODY = _HEAD + len(_EMPTY_FRAME)                    # where an unsigned message's names start
-_SIGNED_BODY = _HEAD + 4 + TAG_LEN + len(_TAG_TAIL)
+_TAG_END = _HEAD + 4 + TAG_LEN
+_SIGNED_BODY = _TAG_END + len(_TAG_TAIL)
 assert (_SIGNED_BODY - _BODY) % 8 == 0               # later fields keep their alignment
 
 
@@ -69,23 +70,50 @@ def load_key(environ: dict | None = None) -> bytes | None:
     return key
 
 
-# Keyed states after the key block and the topic name, one per (key, topic): a tag then
-# costs one copy and one compression.
-_BASES: dict[tuple[bytes, str], 'hashlib._Hash'] = {}
+class Tag:
+    """The run key's tags on one topic: a keyed state after the key block and the topic
+    name, copied per message, so a tag costs one copy and one compression."""
+
+    def __init__(self, key: bytes, topic: str) -> None:
+        self._base = hashlib.blake2b(topic.encode(), key=key, digest_size=TAG_BYTES)
+
+    def text(self, data: bytes) -> bytes:
+        """The tag of ``data``: base64url of its MAC."""
+        mac = self._base.copy()
+        mac.update(data)
+        return binascii.b2a_base64(mac.digest(), newline=False).translate(_URLSAFE)
+
+    def sign(self, unsigned: bytes) -> bytes:
+        """``unsigned`` (a JointState with an empty frame_id) with its tag in frame_id."""
+        mac = self._base.copy()
+        mac.update(unsigned)
+        tag = binascii.b2a_base64(mac.digest(), newline=False).translate(_URLSAFE)
+        return b''.join((unsigned[:_HEAD], _TAG_FRAME, tag, _TAG_TAIL, unsigned[_BODY:]))
+
+    def verify(self, raw: bytes) -> bool:
+        """Whether ``raw`` carries a valid tag."""
+        if len(raw) < _SIGNED_BODY or raw[_HEAD:_HEAD + 4] != _TAG_FRAME or raw[_TAG_END:_SIGNED_BODY] != _TAG_TAIL:
+            return False
+        mac = self._base.copy()          # over the unsigned form, fed in pieces
+        mac.update(raw[:_HEAD])
+        mac.update(_EMPTY_FRAME)
+        mac.update(raw[_SIGNED_BODY:])
+        tag = binascii.b2a_base64(mac.digest(), newline=False).translate(_URLSAFE)
+        return hmac.compare_digest(tag, raw[_HEAD + 4:_TAG_END])
+
+
 _URLSAFE = bytes.maketrans(b'+/', b'-_')
+_TAGS: dict[tuple[bytes, str], Tag] = {}
 
 
-def _mac(key: bytes, topic: str) -> 'hashlib._Hash':
-    base = _BASES.get((key, topic))
-    if base is None:
-        if len(_BASES) > 256:          # keys of many runs in one process (tests): start over
-            _BASES.clear()
-        base = _BASES[key, topic] = hashlib.blake2b(topic.encode(), key=key, digest_size=TAG_BYTES)
-    return base.copy()
-
-
-def _b64(mac: 'hashlib._Hash') -> bytes:
-    return binascii.b2a_base64(mac.digest(), newline=False).translate(_URLSAFE)
+def tag_for(key: bytes, topic: str) -> Tag:
+    """The :class:`Tag` of ``key`` on ``topic``, kept for the next call."""
+    tag = _TAGS.get((key, topic))
+    if tag is None:
+        if len(_TAGS) > 256:           # keys of many runs in one process (tests): start over
+            _TAGS.clear()
+        tag = _TAGS[key, topic] = Tag(key, topic)
+    return tag
 
 
 def sign(key: bytes, topic: str, unsigned: bytes) -> bytes:
@@ -93,21 +121,12 @@ def sign(key: bytes, topic: str, unsigned: bytes) -> bytes:
     it) with its tag in frame_id."""
     if not unsigned.startswith(_EMPTY_FRAME, _HEAD):
         raise ValueError('only a JointState with an empty frame_id can be signed')
-    mac = _mac(key, topic)
-    mac.update(unsigned)
-    return b''.join((unsigned[:_HEAD], _TAG_FRAME, _b64(mac), _TAG_TAIL, unsigned[_BODY:]))
+    return tag_for(key, topic).sign(unsigned)
 
 
 def verify(key: bytes, topic: str, raw: bytes) -> bool:
     """Whether ``raw`` carries a valid tag of ``key`` for ``topic``."""
-    if (len(raw) < _SIGNED_BODY or not raw.startswith(_TAG_FRAME, _HEAD)
-            or not raw.startswith(_TAG_TAIL, _HEAD + 4 + TAG_LEN)):
-        return False
-    mac = _mac(key, topic)          # over the unsigned form, fed in pieces
-    mac.update(raw[:_HEAD])
-    mac.update(_EMPTY_FRAME)
-    mac.update(raw[_SIGNED_BODY:])
-    return hmac.compare_digest(_b64(mac), raw[_HEAD + 4:_HEAD + 4 + TAG_LEN])
+    return tag_for(key, topic).verify(raw)
 
 
 def unsigned(raw: bytes) -> bytes:
@@ -122,6 +141,4 @@ def tagged_text(key: bytes | None, topic: str, text: str) -> str:
     for the few String messages that act on a run (the plant's end-of-run word)."""
     if key is None:
         return text
-    mac = _mac(key, topic)
-    mac.update(text.encode())
-    return f'{text}:{_b64(mac).decode()}'
+    return f'{text}:{tag_for(key, topic).text(text.encode()).decode()}'

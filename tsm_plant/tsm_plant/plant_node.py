@@ -66,7 +66,13 @@ class PlantNode(TsmNode):
         self.hold = CommandHold(self.period_ns, self.run.command_max_age)
         self.faults = 0
         key = run_key()
-        self.signer = Signer(key)
+        signer = Signer(key)
+        # (publish, encode) of each sample topic, bound once: a sample sends four of them.
+        self.out = {topic: (self.pubs[topic].publish, signer.writer(topic, names, **fields)) for topic, names, fields in (
+            (c.ENCODERS, c.ENCODER_NAMES, {'position': True}),
+            (c.LOADCELLS, c.LOADCELL_NAMES, {'effort': True}),
+            (c.TRUTH, c.TRUTH_NAMES, {'position': True, 'velocity': True, 'effort': True}),
+            (c.PLANT_STATE, c.PLANT_STATE_NAMES, {'position': True}))}
         self.events = EventLog(self, self.pubs[c.DIAGNOSTICS])
         self.guard = InputGuard(self, 'command', c.COMMAND, self.events, key)
         self.published_ns = -1     # stamp of the newest sample published
@@ -109,22 +115,23 @@ class PlantNode(TsmNode):
         if self.lockstep:
             self.pubs[c.CLOCK].publish(encode_clock(ns))
         m, tr = self.plant.measure(), self.plant.truth()
-        enc = self.signer.joint_state
+        out = self.out
         self.published_ns = ns     # before the sends: a command may come back at once
         self.hold.published(ns)
-        self.pubs[c.ENCODERS].publish(enc(c.ENCODERS, ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)))
-        self.pubs[c.LOADCELLS].publish(enc(c.LOADCELLS, ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)))
-        self.pubs[c.TRUTH].publish(enc(
-            c.TRUTH, ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
-            effort=(tr.distal_torque, tr.applied_torque)))
+        publish, enc = out[c.ENCODERS]
+        publish(enc(ns, position=(m.actuator, m.joint)))
+        publish, enc = out[c.LOADCELLS]
+        publish(enc(ns, effort=(m.tension_1, m.tension_2)))
+        publish, enc = out[c.TRUTH]
+        publish(enc(ns, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd), effort=(tr.distal_torque, tr.applied_torque)))
         state = {'zeta': tr.zeta, 'friction': tr.friction, 'environment_torque': tr.environment_torque,
                  'disturbance_torque': tr.disturbance_torque, 'scale': tr.scale,
                  'saturations': self.plant.saturations, 'faults': self.faults, 'late_commands': self.hold.late,
                  'rejected_commands': self.guard.total,
                  'latency_ms': self.latencies[-1] if self.latencies else 0.0,
                  'tension_1': tr.tension_1, 'tension_2': tr.tension_2, 'motor_torque': tr.motor_torque}
-        self.pubs[c.PLANT_STATE].publish(enc(c.PLANT_STATE, ns, c.PLANT_STATE_NAMES,
-                                             position=tuple(state[n] for n in c.PLANT_STATE_NAMES)))
+        publish, enc = out[c.PLANT_STATE]
+        publish(enc(ns, position=tuple(state[n] for n in c.PLANT_STATE_NAMES)))
         self.waiting_ns = ns
         self.sent_at = time.monotonic()
         every = self.run.progress_every

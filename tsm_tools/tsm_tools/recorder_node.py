@@ -120,14 +120,14 @@ class RecorderNode(TsmNode):
         final, reached = self.params.final_stamp_ns, self.reached
         sample_topic = topic in self.expected_topics
         # A run with a key records only its own graph's JointStates (see tsm_msgs_py.trust).
-        key = self.key if topic in {t.name for t in c.TOPICS if t.type == c.JOINT_STATE} else None
+        signed = self.key is not None and topic in {t.name for t in c.TOPICS if t.type == c.JOINT_STATE}
+        verify = trust.Tag(self.key, topic).verify if signed else None
         timed = topic in c.SAMPLE_TOPICS     # /clock too, in realtime runs where it is not expected
-        verify = trust.verify
 
         def on_message(raw: bytes) -> None:
             if self.closed:
                 return
-            if key is not None and not verify(key, topic, raw):
+            if verify is not None and not verify(raw):
                 self.foreign += 1
                 if self.foreign == 1:
                     self.get_logger().warning(f'refused a message on {topic} not signed with this '
