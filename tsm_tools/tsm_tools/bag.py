@@ -141,13 +141,18 @@ def mcap_files(bag: Path) -> list[Path]:
     return files
 
 
+# libyaml when PyYAML has it: a run's metadata holds every node's parameters, and the pure
+# Python parser took longer over it than the whole analysis of a two-minute bag.
+_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
 def metadata(bag: Path) -> dict:
     """The rosbag2 metadata (``rosbag2_bagfile_information``), or {} if it is missing."""
     path = Path(bag) / 'metadata.yaml'
     if not path.is_file():
         return {}
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except (yaml.YAMLError, UnicodeDecodeError):
         raise BagError(f'{path}: metadata.yaml is not valid YAML') from None
     except OSError as exc:
