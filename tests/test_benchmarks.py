@@ -40,3 +40,22 @@ def test_sweep_speed_runs_and_reports_every_figure():
     assert r.returncode == 0, r.stderr
     for what in ('serial (one process)', 'local cluster, 2 workers', 'scheduling overhead', '4 trials on 2 workers'):
         assert what in r.stdout
+
+
+def test_versus_measures_two_trees_each_on_its_own_packages():
+    """benchmarks/versus.py against HEAD: both trees run (the driver checks each imported
+    its own tree's packages), and the medians name every figure with its direction."""
+    r = subprocess.run([sys.executable, str(BENCH / 'versus.py'), '--base', 'HEAD', '--rounds', '1',
+                        '--duration', '1', '--analysis', '1'], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'medians of 1 rounds' in r.stdout
+    for figure in ('lockstep steps/s', 'analyze_bag messages/s'):
+        assert f'  {figure}' in r.stdout
+    assert '(better)' in r.stdout or '(worse)' in r.stdout or '+0.0 %' in r.stdout
+
+
+def test_versus_refuses_an_unknown_revision_in_one_line():
+    r = subprocess.run([sys.executable, str(BENCH / 'versus.py'), '--base', 'no-such-rev'],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0
+    assert "cannot export 'no-such-rev'" in r.stderr and 'Traceback' not in r.stderr

@@ -1,0 +1,195 @@
+"""This version of the node graph against an earlier one, interleaved in one run.
+
+    .venv/bin/python benchmarks/versus.py [--base REV] [--rounds N] [--duration S]
+                                          [--realtime S] [--analysis S]
+
+The base revision (default 0e5a72b: the version before run keys, stamp windows and bag
+CRCs) is exported with ``git archive`` into a temporary folder. Every measurement runs in
+a driver process whose ``PYTHONPATH`` starts with one version's packages, so both
+versions run the same way on the same machine in the same minutes; each round runs both,
+the order alternating between rounds so a drift of the machine's speed falls on both.
+Per round:
+
+- a lockstep ``experiment`` graph of ``--duration`` s with recording: the plant's
+  stepping rate (first sample to last command, without process start-up);
+- with ``--realtime S``: a realtime run of S seconds: late commands and the loop latency
+  (sample published -> command received) p50/p99, from the plant's report;
+- with ``--analysis S``: a lockstep bag of S seconds recorded once per version at the
+  start, then each round ``analyze_bag`` of that version on its own bag (messages/s).
+
+Prints each round and the medians with the change of this version against the base
+(negative: slower). A measurement, not a test; needs the repository's git history.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = '0e5a72b'
+RATE = re.compile(r'\((\d+) steps/s\)')
+LATE = re.compile(r'late commands (\d+)/(\d+)')
+LATENCY = re.compile(r'latency p50 ([\d.]+) ms p99 ([\d.]+) ms')
+
+
+def export(rev: str, dest: Path) -> Path:
+    """The tree of ``rev`` under ``dest`` (git archive), or a one-line error."""
+    try:
+        data = subprocess.run(['git', '-C', str(ROOT), 'archive', '--format=tar', rev],
+                              check=True, capture_output=True).stdout
+    except subprocess.CalledProcessError as exc:
+        raise SystemExit(f'versus: cannot export {rev!r}: {exc.stderr.decode().strip()}') from None
+    dest.mkdir(parents=True)
+    with tarfile.open(fileobj=io.BytesIO(data)) as t:
+        t.extractall(dest, filter='data')
+    return dest
+
+
+def package_path(tree: Path) -> str:
+    """PYTHONPATH for the packages of ``tree`` (each ``tsm_*/<same name>/__init__.py``)."""
+    dirs = sorted(str(d) for d in tree.glob('tsm_*') if (d / d.name / '__init__.py').is_file())
+    return os.pathsep.join(dirs)
+
+
+def drive(tree: Path, *args: str) -> dict:
+    """One measurement by a driver process on ``tree``'s packages; its JSON line."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in (package_path(tree), os.environ.get('PYTHONPATH', '')) if p))
+    out = subprocess.run([sys.executable, __file__, '--drive', *args], env=env, cwd=tree,
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f'versus: the driver on {tree} failed:\n{out.stdout[-2000:]}{out.stderr[-2000:]}')
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    if not Path(got['tools']).is_relative_to(tree.resolve()):     # else both runs measure one version
+        raise SystemExit(f'versus: the driver on {tree} imported tsm_tools from {got["tools"]}')
+    return got
+
+
+# -- inside a driver: only the tree's own packages are imported ---------------------
+def _run_graph():
+    try:
+        from tsm_tools.graph_runner import run_graph
+    except ImportError:                 # the versions before the launcher split
+        from tsm_tools.launch import run_graph
+    return run_graph
+
+
+def driver(what: str, seconds: float, bag: Path) -> dict:
+    import tsm_tools
+    from tsm_tools.scenarios import load
+    where = str(Path(tsm_tools.__file__).resolve())
+    if what == 'analysis':
+        from tsm_tools.analysis import analyze_bag
+        t0 = time.perf_counter()
+        report = analyze_bag(bag)
+        dt = time.perf_counter() - t0
+        return {'seconds': dt, 'report': str(report)[:200], 'tools': where}
+    mode = 'realtime' if what == 'realtime' else 'lockstep'
+    r = _run_graph()(load('experiment'), duration=seconds, mode=mode, bag=bag, progress=False)
+    return {'report': r.plant_report, 'samples': r.samples, 'mse': r.mse_encoder, 'tools': where}
+
+
+def messages(bag: Path) -> int:
+    """Messages in a bag, from its metadata (both versions write rosbag2 metadata)."""
+    import yaml
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    return int(info['message_count'])
+
+
+# What each figure is, and whether more of it is better.
+HIGHER_IS_BETTER = {'lockstep steps/s': True, 'realtime late commands': False,
+                    'realtime latency p50 ms': False, 'realtime latency p99 ms': False,
+                    'analyze_bag messages/s': True}
+
+
+def verdict(key: str, new: float, old: float) -> str:
+    """``new`` against ``old`` in percent, and whether that is better or worse."""
+    if not old:
+        return ''
+    d = (new / old - 1) * 100
+    better = (d > 0) == HIGHER_IS_BETTER[key]
+    return f'{d:+.1f} % ({"better" if better else "worse"})' if d else '+0.0 %'
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--base', default=BASE, help=f'the revision to compare with (default {BASE})')
+    ap.add_argument('--rounds', type=int, default=5)
+    ap.add_argument('--duration', type=float, default=30.0, help='lockstep run, sim seconds')
+    ap.add_argument('--realtime', type=float, default=0.0, help='also a realtime run of this many seconds')
+    ap.add_argument('--analysis', type=float, default=0.0,
+                    help='also analyze_bag on a lockstep bag of this many seconds')
+    ap.add_argument('--drive', nargs=3, metavar=('WHAT', 'SECONDS', 'BAG'), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.drive:
+        what, seconds, bag = args.drive
+        print(json.dumps(driver(what, float(seconds), Path(bag))))
+        return 0
+    if args.rounds < 1 or args.duration <= 0:
+        ap.error('--rounds and --duration must be positive')
+    work = Path(tempfile.mkdtemp(prefix='tsm-versus-'))
+    try:
+        return compare(args, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def compare(args: argparse.Namespace, work: Path) -> int:
+    trees = {'base': export(args.base, work / 'base'), 'this': ROOT}
+    rev = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', '--short', args.base],
+                         capture_output=True, text=True).stdout.strip()
+    head = subprocess.run(['git', '-C', str(ROOT), 'describe', '--always', '--dirty'],
+                          capture_output=True, text=True).stdout.strip()
+    print(f'base {rev} ({args.base}) against this tree ({head}); {args.rounds} rounds, '
+          'order alternating', flush=True)
+    bags = {}
+    if args.analysis:
+        for name, tree in trees.items():
+            bags[name] = work / f'{name}-analysis'
+            drive(tree, 'lockstep', str(args.analysis), str(bags[name]))
+    rows: dict[str, dict[str, list[float]]] = {name: {} for name in trees}
+    for i in range(args.rounds):
+        order = list(trees) if i % 2 == 0 else list(reversed(trees))
+        for name in order:
+            got = rows[name]
+            r = drive(trees[name], 'lockstep', str(args.duration), str(work / f'{name}-{i}'))
+            got.setdefault('lockstep steps/s', []).append(float(RATE.search(r['report']).group(1)))
+            if args.realtime:
+                r = drive(trees[name], 'realtime', str(args.realtime), str(work / f'{name}-rt{i}'))
+                late, n = map(int, LATE.search(r['report']).groups())
+                p50, p99 = map(float, LATENCY.search(r['report']).groups())
+                got.setdefault('realtime late commands', []).append(late)
+                got.setdefault('realtime latency p50 ms', []).append(p50)
+                got.setdefault('realtime latency p99 ms', []).append(p99)
+            if args.analysis:
+                r = drive(trees[name], 'analysis', '0', str(bags[name]))
+                got.setdefault('analyze_bag messages/s', []).append(messages(bags[name]) / r['seconds'])
+            shutil.rmtree(work / f'{name}-{i}', ignore_errors=True)
+            shutil.rmtree(work / f'{name}-rt{i}', ignore_errors=True)
+        print(f'round {i + 1}: ' + '; '.join(
+            f'{key}: base {rows["base"][key][-1]:.5g}, this {rows["this"][key][-1]:.5g}'
+            for key in rows['this']), flush=True)
+    print(f'medians of {args.rounds} rounds, this against the base:')
+    for key in rows['this']:
+        old, new = statistics.median(rows['base'][key]), statistics.median(rows['this'][key])
+        pairs = [n / o - 1 for n, o in zip(rows['this'][key], rows['base'][key]) if o]
+        spread = (f'; round by round {min(pairs) * 100:+.1f} to {max(pairs) * 100:+.1f} %'
+                  if len(pairs) > 1 else '')
+        print(f'  {key:26s} base {old:9.4g}  this {new:9.4g}  {verdict(key, new, old)}{spread}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
