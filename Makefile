@@ -25,6 +25,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py
 	$(PY) benchmarks/sweep_speed.py
 	$(PY) benchmarks/graph_speed.py --realtime 120
+	$(PY) benchmarks/versus.py --rounds 5 --realtime 60 --analysis 600
 	$(PY) benchmarks/publish_cost.py
 	d=$$(mktemp -d) && $(PY) benchmarks/soak.py --duration 3600 --bag $$d/soak && \
 	  $(PY) benchmarks/analysis_speed.py --bag $$d/soak; s=$$?; rm -rf $$d; exit $$s

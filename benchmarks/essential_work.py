@@ -25,7 +25,8 @@ from tsm_controller.config import make_controller
 from tsm_controller.reference import Reference
 from tsm_estimator.config import make_estimator
 from tsm_msgs_py import contract as c
-from tsm_msgs_py.cdr import decode_joint_state, encode_clock, encode_joint_state, stamp_ns
+from tsm_msgs_py.cdr import JointStateShape, encode_clock, stamp_ns
+from tsm_msgs_py.guard import Signer
 from tsm_plant.plant import TsmPlant
 from tsm_tools.bag_writer import BagWriter
 from tsm_tools.scenarios import load
@@ -40,36 +41,43 @@ def measure_work(*, steps: int = 3000, scenario: str = 'experiment') -> dict[str
     spent = dict.fromkeys(('plant', 'estimator', 'controller', 'recorder'), 0.0)
     clock = time.perf_counter
     sent: list[bytes] = []
+    w = Signer(None).writer      # the nodes' message path, unsigned (the trust model is not essential)
+    w_enc, w_load = w(c.ENCODERS, c.ENCODER_NAMES, position=True), w(c.LOADCELLS, c.LOADCELL_NAMES, effort=True)
+    w_truth = w(c.TRUTH, c.TRUTH_NAMES, position=True, velocity=True, effort=True)
+    w_plant = w(c.PLANT_STATE, c.PLANT_STATE_NAMES, position=True)
+    w_est = w(c.ESTIMATE, c.ESTIMATE_NAMES, position=True, velocity=True, effort=True)
+    w_cmd, w_ref = w(c.COMMAND, c.COMMAND_NAMES, effort=True), w(c.REFERENCE, c.REFERENCE_NAMES, position=True,
+                                                               velocity=True, effort=True)
+    w_state = w(c.CONTROLLER_STATE, tuple(controller.diagnostics()), position=True)
+    read_enc = JointStateShape(c.ENCODER_NAMES, 2).read
+    read_est = JointStateShape(c.ESTIMATE_NAMES, 2, 2, 2).read
+    read_cmd = JointStateShape(c.COMMAND_NAMES, effort=1).read
+    extra = (0.0,) * (len(c.PLANT_STATE_NAMES) - 5)
     for k in range(steps):
         ns = c.sample_ns(k, sc.plant.period)
         t0 = clock()
         m, tr = plant.measure(), plant.truth()
         msgs = [encode_clock(ns),
-                encode_joint_state(ns, c.ENCODER_NAMES, position=(m.actuator, m.joint)),
-                encode_joint_state(ns, c.LOADCELL_NAMES, effort=(m.tension_1, m.tension_2)),
-                encode_joint_state(ns, c.TRUTH_NAMES, position=(tr.y, tr.x), velocity=(tr.yd, tr.xd),
-                                   effort=(tr.distal_torque, tr.applied_torque)),
-                encode_joint_state(ns, c.PLANT_STATE_NAMES, position=(
-                    tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
-                    0.0, 0.0, 0.0, 0.0, 0.0))]
+                w_enc(ns, position=(m.actuator, m.joint)),
+                w_load(ns, effort=(m.tension_1, m.tension_2)),
+                w_truth(ns, (tr.y, tr.x), (tr.yd, tr.xd), (tr.distal_torque, tr.applied_torque)),
+                w_plant(ns, (tr.zeta, tr.friction, tr.environment_torque, tr.disturbance_torque, tr.scale,
+                             *extra))]
         t1 = clock()
-        enc = decode_joint_state(msgs[1])
-        a, j = actuator_est.update(enc.position[0]), joint_est.update(enc.position[1])
-        estimate = encode_joint_state(ns, c.ESTIMATE_NAMES, position=(a.position, j.position),
-                                      velocity=(a.velocity, j.velocity),
-                                      effort=(a.acceleration, j.acceleration))
+        _, ((x_a, x_j),) = read_enc(msgs[1])
+        a, j = actuator_est.update(x_a), joint_est.update(x_j)
+        estimate = w_est(ns, (a.position, j.position), (a.velocity, j.velocity), (a.acceleration, j.acceleration))
         t2 = clock()
-        est = decode_joint_state(estimate)
+        est_ns, _ = read_est(estimate)
         ref = reference.sample(ns / 1e9)
         u = controller.update(ref, Feedback(actuator=a, joint=j))
         diag = controller.diagnostics()
         msgs += [estimate,
-                 encode_joint_state(est.stamp_ns, c.COMMAND_NAMES, effort=(u,)),
-                 encode_joint_state(ns, c.REFERENCE_NAMES, position=(ref.position,),
-                                    velocity=(ref.velocity,), effort=(ref.acceleration,)),
-                 encode_joint_state(ns, tuple(diag), position=tuple(diag.values()))]
+                 w_cmd(est_ns, effort=(u,)),
+                 w_ref(ns, (ref.position,), (ref.velocity,), (ref.acceleration,)),
+                 w_state(ns, tuple(diag.values()))]
         t3 = clock()
-        plant.step(decode_joint_state(msgs[6]).effort[0])
+        plant.step(read_cmd(msgs[6])[1][0][0])
         t4 = clock()
         spent['plant'] += (t1 - t0) + (t4 - t3)
         spent['estimator'] += t2 - t1

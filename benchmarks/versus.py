@@ -10,12 +10,19 @@ versions run the same way on the same machine in the same minutes; each round ru
 the order alternating between rounds so a drift of the machine's speed falls on both.
 Per round:
 
+- the offline simulator (``simulate``, no ROS): 20 s of ``experiment`` on the version's
+  default engine, best of 3 after a warm-up, as a multiple of real time;
 - a lockstep ``experiment`` graph of ``--duration`` s with recording: the plant's
-  stepping rate (first sample to last command, without process start-up);
+  stepping rate (first sample to last command, without process start-up), and the CPU
+  time a step of all its processes (the launcher's included), from a run of a quarter of
+  the duration before it: the difference of their CPU times over the difference of
+  their samples, so start-up cancels (on two cores shared by four processes the rate
+  depends on the scheduler's luck as much as on the work; the CPU time far less);
 - with ``--realtime S``: a realtime run of S seconds: late commands and the loop latency
   (sample published -> command received) p50/p99, from the plant's report;
 - with ``--analysis S``: a lockstep bag of S seconds recorded once per version at the
-  start, then each round ``analyze_bag`` of that version on its own bag (messages/s).
+  start, then each round ``analyze_bag`` of that version on its own bag, best of 3 in
+  one process (messages/s: the work, not the first read from disk or the imports).
 
 Prints each round and the medians with the change of this version against the base
 (negative: slower). A measurement, not a test; needs the repository's git history.
@@ -41,6 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE = '0e5a72b'
 RATE = re.compile(r'\((\d+) steps/s\)')
 LATE = re.compile(r'late commands (\d+)/(\d+)')
+SIM_SECONDS = 20.0        # the offline simulator's trial: `experiment`, each version's default engine
 LATENCY = re.compile(r'latency p50 ([\d.]+) ms p99 ([\d.]+) ms')
 
 
@@ -86,19 +94,90 @@ def _run_graph():
     return run_graph
 
 
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def driver(what: str, seconds: float, bag: Path) -> dict:
     import tsm_tools
     from tsm_tools.scenarios import load
     where = str(Path(tsm_tools.__file__).resolve())
+    if what == 'sim':
+        from tsm_tools.simulator import simulate
+        scenario = load('experiment')
+        simulate(scenario, duration=1.0)       # compiled kernels loaded, caches warm
+        best = min(_timed(lambda: simulate(scenario, duration=seconds)) for _ in range(3))
+        return {'seconds': best, 'tools': where}
     if what == 'analysis':
         from tsm_tools.analysis import analyze_bag
-        t0 = time.perf_counter()
-        report = analyze_bag(bag)
-        dt = time.perf_counter() - t0
-        return {'seconds': dt, 'report': str(report)[:200], 'tools': where}
-    mode = 'realtime' if what == 'realtime' else 'lockstep'
-    r = _run_graph()(load('experiment'), duration=seconds, mode=mode, bag=bag, progress=False)
-    return {'report': r.plant_report, 'samples': r.samples, 'mse': r.mse_encoder, 'tools': where}
+        best = min(_timed(lambda: analyze_bag(bag)) for _ in range(3))
+        return {'seconds': best, 'tools': where}
+    run_graph = _run_graph()
+    if what == 'realtime':
+        r = run_graph(load('experiment'), duration=seconds, mode='realtime', bag=bag, progress=False)
+        return {'report': r.plant_report, 'tools': where}
+    # CPU a step of every process (nodes and launcher): a short run and a long one, the
+    # difference of their CPU over the difference of their samples, so start-up cancels.
+    cpu = []
+    for d, b in ((seconds / 4, bag.with_name(bag.name + '-short')), (seconds, bag)):
+        with _NodeCpu() as nodes:
+            before = _cpu()
+            r = run_graph(load('experiment'), duration=d, mode='lockstep', bag=b, progress=False)
+            total = _cpu() - before
+        cpu.append(({'all': total, **nodes.seconds}, r.samples))
+    (c_short, n_short), (c_long, n_long) = cpu
+    per_step = {k: (c_long[k] - c_short.get(k, 0.0)) / (n_long - n_short) * 1e6 for k in c_long}
+    return {'report': r.plant_report, 'cpu_us': per_step, 'tools': where}
+
+
+def _cpu() -> float:
+    import resource
+    return sum(u.ru_utime + u.ru_stime for u in map(resource.getrusage,
+                                                        (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)))
+
+
+class _NodeCpu:
+    """CPU seconds of each node process of this driver, by role (``tsm_<role>`` in its
+    command line), polled from /proc until it exits."""
+
+    def __init__(self) -> None:
+        import threading
+        self.seconds: dict[str, float] = {}
+        self._last: dict[int, tuple[str, float]] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+        self._tick = os.sysconf('SC_CLK_TCK')
+
+    def __enter__(self) -> '_NodeCpu':
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+        for role, sec in self._last.values():
+            self.seconds[role] = self.seconds.get(role, 0.0) + sec
+
+    def _poll(self) -> None:
+        me = os.getpid()
+        while not self._stop.wait(0.05):
+            for d in Path('/proc').iterdir():
+                if not d.name.isdigit():
+                    continue
+                try:
+                    stat = (d / 'stat').read_text().rsplit(')', 1)[1].split()
+                    if int(stat[1]) != me:
+                        continue
+                    role = self._last.get(int(d.name), (None,))[0]
+                    if role is None:
+                        cmd = (d / 'cmdline').read_bytes().split(b'\0')
+                        mod = next((a.decode() for a in cmd if a.startswith(b'tsm_') and b'.' in a), '')
+                        role = mod.split('.')[-1].removesuffix('_node') or 'other'
+                    self._last[int(d.name)] = (role, (int(stat[11]) + int(stat[12])) / self._tick)
+                except (OSError, IndexError, ValueError):
+                    continue
 
 
 def messages(bag: Path) -> int:
@@ -109,7 +188,7 @@ def messages(bag: Path) -> int:
 
 
 # What each figure is, and whether more of it is better.
-HIGHER_IS_BETTER = {'lockstep steps/s': True, 'realtime late commands': False,
+HIGHER_IS_BETTER = {'tsm-sim x real time': True, 'lockstep steps/s': True, 'realtime late commands': False,
                     'realtime latency p50 ms': False, 'realtime latency p99 ms': False,
                     'analyze_bag messages/s': True}
 
@@ -119,7 +198,7 @@ def verdict(key: str, new: float, old: float) -> str:
     if not old:
         return ''
     d = (new / old - 1) * 100
-    better = (d > 0) == HIGHER_IS_BETTER[key]
+    better = (d > 0) == HIGHER_IS_BETTER.get(key, not key.startswith('lockstep CPU'))
     return f'{d:+.1f} % ({"better" if better else "worse"})' if d else '+0.0 %'
 
 
@@ -164,8 +243,12 @@ def compare(args: argparse.Namespace, work: Path) -> int:
         order = list(trees) if i % 2 == 0 else list(reversed(trees))
         for name in order:
             got = rows[name]
+            r = drive(trees[name], 'sim', str(SIM_SECONDS), str(work))
+            got.setdefault('tsm-sim x real time', []).append(SIM_SECONDS / r['seconds'])
             r = drive(trees[name], 'lockstep', str(args.duration), str(work / f'{name}-{i}'))
             got.setdefault('lockstep steps/s', []).append(float(RATE.search(r['report']).group(1)))
+            for role, us in r['cpu_us'].items():
+                got.setdefault(f'lockstep CPU us/step {role}', []).append(us)
             if args.realtime:
                 r = drive(trees[name], 'realtime', str(args.realtime), str(work / f'{name}-rt{i}'))
                 late, n = map(int, LATE.search(r['report']).groups())

@@ -24,6 +24,7 @@ def test_essential_work_covers_every_role():
 def test_skeleton_completes_its_steps_with_and_without_work():
     assert run_skeleton(50) > 0
     assert run_skeleton(50, {'plant': 10.0, 'recorder': 1.0}) > 0
+    assert run_skeleton(50, signed=True) > 0      # a step that failed its check would never end
 
 
 @pytest.mark.parametrize('arg', ['plant', 'pilot=5', 'plant=-1', 'plant=x'])
@@ -49,7 +50,7 @@ def test_versus_measures_two_trees_each_on_its_own_packages():
                         '--duration', '1', '--analysis', '1'], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'medians of 1 rounds' in r.stdout
-    for figure in ('lockstep steps/s', 'analyze_bag messages/s'):
+    for figure in ('tsm-sim x real time', 'lockstep steps/s', 'analyze_bag messages/s'):
         assert f'  {figure}' in r.stdout
     assert '(better)' in r.stdout or '(worse)' in r.stdout or '+0.0 %' in r.stdout
 
@@ -59,3 +60,13 @@ def test_versus_refuses_an_unknown_revision_in_one_line():
                        capture_output=True, text=True, timeout=60)
     assert r.returncode != 0
     assert "cannot export 'no-such-rev'" in r.stderr and 'Traceback' not in r.stderr
+
+
+def test_message_path_times_every_step_warm_and_cold():
+    r = subprocess.run([sys.executable, str(BENCH / 'message_path.py'), '--count', '20'],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines()[1:]]
+    assert [' '.join(row[:-2]) for row in rows] == ['encode, general', 'encode, shape', 'sign',
+                                                   'check the tag', 'read, general', 'read, shape']
+    assert all(float(x) > 0 for row in rows for x in row[-2:])
