@@ -10,7 +10,7 @@ versions run the same way on the same machine in the same minutes; each round ru
 the order alternating between rounds so a drift of the machine's speed falls on both.
 Per round:
 
-- the offline simulator (``simulate``, no ROS): 20 s of ``experiment`` on the version's
+- the offline simulator (``simulate``, no ROS): 200 s of ``experiment`` on the version's
   default engine, best of 3 after a warm-up, as a multiple of real time;
 - a lockstep ``experiment`` graph of ``--duration`` s with recording: the plant's
   stepping rate (first sample to last command, without process start-up), and the CPU
@@ -48,7 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE = '0e5a72b'
 RATE = re.compile(r'\((\d+) steps/s\)')
 LATE = re.compile(r'late commands (\d+)/(\d+)')
-SIM_SECONDS = 20.0        # the offline simulator's trial: `experiment`, each version's default engine
+SIM_SECONDS = 200.0       # the offline simulator's trial: `experiment`, each version's default engine
 LATENCY = re.compile(r'latency p50 ([\d.]+) ms p99 ([\d.]+) ms')
 
 

@@ -99,3 +99,21 @@ def test_flush_publishers_waits_for_acks_on_one_deadline(ctx):
     assert not flush_publishers(node, timeout=0.0)
     node.destroy_node()
     reader.destroy_node()
+
+
+def test_a_node_freezes_what_it_made_before_the_run():
+    """main_for freezes the objects alive at start-up (imports, compiled kernels), so that
+    no full collection during the run scans them; objects made later stay collectable."""
+    import gc
+
+    from tsm_msgs_py.node_support import freeze_startup_objects
+    try:
+        before = gc.get_freeze_count()
+        kept = [object() for _ in range(1000)]
+        assert freeze_startup_objects() >= before + len(kept)
+        later = [[] for _ in range(10)]
+        later.append(later)            # a cycle made after the freeze is still collected
+        del later
+        assert gc.collect() > 0
+    finally:
+        gc.unfreeze()

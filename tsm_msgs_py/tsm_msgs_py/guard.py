@@ -88,7 +88,7 @@ class InputGuard:
         """The counts as /diagnostics values: rejected_<kind>."""
         return {f'rejected_{k}': v for k, v in self.counts.items()}
 
-    def read(self, raw: bytes, names: Sequence[str], fields: Sequence[str], *, report_ns: int,
+    def read(self, raw: bytes, names: tuple[str, ...], fields: tuple[str, ...], *, report_ns: int,
              after_ns: int | None = None, until_ns: int | None = None
              ) -> tuple[int, list[tuple[float, ...]]] | None:
         """The stamp and ``fields`` (each in contract order) of a received JointState.
@@ -96,7 +96,8 @@ class InputGuard:
         None after counting why it was refused: not signed with the run's key (when the
         node has one), bytes that do not decode, wrong names or lengths, non-finite
         values, a stamp not after ``after_ns`` or after ``until_ns``. ``report_ns`` is the
-        node's time, for the report.
+        node's time, for the report. ``names`` and ``fields`` are tuples (the contract's):
+        the shape they make is kept for the next message.
         """
         if self._verify is not None and not self._verify(raw):
             self.reject('unauthenticated', 'not signed with this run\'s key', report_ns)
@@ -131,14 +132,14 @@ class InputGuard:
             self.follow.accepted()
         return ns, values
 
-    def _shape(self, names: Sequence[str], fields: Sequence[str]) -> JointStateShape | None:
+    def _shape(self, names: tuple[str, ...], fields: tuple[str, ...]) -> JointStateShape | None:
         """The shape the graph publishes ``fields`` of ``names`` in (the fast path of
         :meth:`read`), or None for fields out of contract order."""
         shape = None
         if tuple(f for f in contract.JOINT_STATE_FIELDS if f in fields) == tuple(fields):
             shape = JointStateShape(names, *(len(names) * (f in fields) for f in contract.JOINT_STATE_FIELDS),
                                     frame_id_len=trust.TAG_LEN if self._verify is not None else 0)
-        self._shapes[tuple(names), tuple(fields)] = shape
+        self._shapes[names, fields] = shape
         return shape
 
     def reject(self, kind: str, detail: str, report_ns: int) -> None:

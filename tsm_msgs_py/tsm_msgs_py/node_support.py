@@ -8,6 +8,7 @@ diagnostics.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -91,6 +92,19 @@ def die_with_parent() -> bool:
 
 
 
+def freeze_startup_objects() -> int:
+    """Take what exists now out of the cyclic collector's sight; the number of objects.
+
+    A node's imports and compiled kernels (about 70 000 objects in the plant) live as long
+    as it does, and a full collection over them took 17 ms here, more than a sample
+    period: a realtime command arrived late at each one. Frozen, they are never scanned
+    again; what the run allocates is collected as before.
+    """
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
+
+
 def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None = None,
              *, drain: float = 0.0, executor: str | None = None, help_text: str | None = None) -> int:
     """Run a TSM node: one-line errors for bad parameters, clean shutdown on SIGINT/SIGTERM.
@@ -124,6 +138,7 @@ def main_for(prog: str, make_node: Callable[[], Any], args: Sequence[str] | None
         check_overrides(node)
         spinner = make_executor(executor)
         spinner.add_node(node)
+        freeze_startup_objects()
         profile_dir = os.environ.get('TSM_PROFILE_DIR')
         profiler = None
         if profile_dir:  # developer aid: cProfile of the spin loop, one file per node
