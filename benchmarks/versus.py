@@ -36,6 +36,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import statistics
 import subprocess
 import sys
@@ -71,17 +72,36 @@ def package_path(tree: Path) -> str:
     return os.pathsep.join(dirs)
 
 
-def drive(tree: Path, *args: str) -> dict:
+# First on a driver's PYTHONPATH (so in its nodes too): the venv's editable installs of
+# this tree are dropped from the import system, so a module missing from an older tree
+# is an ImportError there, never this tree's module measured as the base.
+SITECUSTOMIZE = """import sys
+sys.meta_path[:] = [f for f in sys.meta_path if not getattr(f, '__module__', '').startswith('__editable__')]
+"""
+
+
+def drive(tree: Path, isolate: Path, *args: str) -> dict:
     """One measurement by a driver process on ``tree``'s packages; its JSON line."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        p for p in (package_path(tree), os.environ.get('PYTHONPATH', '')) if p))
-    out = subprocess.run([sys.executable, __file__, '--drive', *args], env=env, cwd=tree,
-                         capture_output=True, text=True)
-    if out.returncode != 0:
-        raise SystemExit(f'versus: the driver on {tree} failed:\n{out.stdout[-2000:]}{out.stderr[-2000:]}')
-    got = json.loads(out.stdout.strip().splitlines()[-1])
-    if not Path(got['tools']).is_relative_to(tree.resolve()):     # else both runs measure one version
-        raise SystemExit(f'versus: the driver on {tree} imported tsm_tools from {got["tools"]}')
+        p for p in (str(isolate), package_path(tree), os.environ.get('PYTHONPATH', '')) if p))
+    proc = subprocess.Popen([sys.executable, __file__, '--drive', *args], env=env, cwd=tree,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out, err = proc.communicate()
+    except BaseException:         # Ctrl+C or SIGTERM: the driver stops its graph and cleans up
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        raise
+    lines = out.strip().splitlines()
+    if proc.returncode != 0 or not lines:
+        raise SystemExit(f'versus: the driver on {tree} failed:\n{out[-2000:]}{err[-2000:]}')
+    got = json.loads(lines[-1])
+    if got['outside']:            # else both runs may measure one version
+        raise SystemExit(f'versus: the driver on {tree} imported modules of another tree: {got["outside"]}')
     return got
 
 
@@ -101,23 +121,31 @@ def _timed(fn) -> float:
 
 
 def driver(what: str, seconds: float, bag: Path) -> dict:
-    import tsm_tools
+    got = _measure(what, seconds, bag)
+    tree = Path.cwd().resolve()
+    got['outside'] = sorted(name for name, m in list(sys.modules.items())
+                            if name.split('.')[0].startswith('tsm_') and getattr(m, '__file__', None)
+                            and not Path(m.__file__).resolve().is_relative_to(tree))
+    return got
+
+
+def _measure(what: str, seconds: float, bag: Path) -> dict:
     from tsm_tools.scenarios import load
-    where = str(Path(tsm_tools.__file__).resolve())
     if what == 'sim':
         from tsm_tools.simulator import simulate
         scenario = load('experiment')
         simulate(scenario, duration=1.0)       # compiled kernels loaded, caches warm
         best = min(_timed(lambda: simulate(scenario, duration=seconds)) for _ in range(3))
-        return {'seconds': best, 'tools': where}
+        return {'seconds': best}
     if what == 'analysis':
         from tsm_tools.analysis import analyze_bag
         best = min(_timed(lambda: analyze_bag(bag)) for _ in range(3))
-        return {'seconds': best, 'tools': where}
+        return {'seconds': best}
     run_graph = _run_graph()
-    if what == 'realtime':
-        r = run_graph(load('experiment'), duration=seconds, mode='realtime', bag=bag, progress=False)
-        return {'report': r.plant_report, 'tools': where}
+    if what in ('realtime', 'record'):
+        mode = 'realtime' if what == 'realtime' else 'lockstep'
+        r = run_graph(load('experiment'), duration=seconds, mode=mode, bag=bag, progress=False)
+        return {'report': r.plant_report}
     # CPU a step of every process (nodes and launcher): a short run and a long one, the
     # difference of their CPU over the difference of their samples, so start-up cancels.
     cpu = []
@@ -129,7 +157,7 @@ def driver(what: str, seconds: float, bag: Path) -> dict:
         cpu.append(({'all': total, **nodes.seconds}, r.samples))
     (c_short, n_short), (c_long, n_long) = cpu
     per_step = {k: (c_long[k] - c_short.get(k, 0.0)) / (n_long - n_short) * 1e6 for k in c_long}
-    return {'report': r.plant_report, 'cpu_us': per_step, 'tools': where}
+    return {'report': r.plant_report, 'cpu_us': per_step}
 
 
 def _cpu() -> float:
@@ -219,14 +247,29 @@ def main() -> int:
     if args.rounds < 1 or args.duration <= 0:
         ap.error('--rounds and --duration must be positive')
     work = Path(tempfile.mkdtemp(prefix='tsm-versus-'))
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))   # the finally below runs
     try:
         return compare(args, work)
+    except KeyboardInterrupt:
+        print('versus: interrupted', file=sys.stderr)
+        return 130
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
 
+def found(pattern: re.Pattern, report: str, what: str) -> tuple[str, ...]:
+    """The groups of ``pattern`` in a plant report, or a one-line error."""
+    m = pattern.search(report)
+    if m is None:
+        raise SystemExit(f'versus: no {what} in the plant\'s report {report!r}')
+    return m.groups()
+
+
 def compare(args: argparse.Namespace, work: Path) -> int:
     trees = {'base': export(args.base, work / 'base'), 'this': ROOT}
+    isolate = work / 'isolate'
+    isolate.mkdir()
+    (isolate / 'sitecustomize.py').write_text(SITECUSTOMIZE)
     rev = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', '--short', args.base],
                          capture_output=True, text=True).stdout.strip()
     head = subprocess.run(['git', '-C', str(ROOT), 'describe', '--always', '--dirty'],
@@ -237,35 +280,36 @@ def compare(args: argparse.Namespace, work: Path) -> int:
     if args.analysis:
         for name, tree in trees.items():
             bags[name] = work / f'{name}-analysis'
-            drive(tree, 'lockstep', str(args.analysis), str(bags[name]))
+            drive(tree, isolate, 'record', str(args.analysis), str(bags[name]))
     rows: dict[str, dict[str, list[float]]] = {name: {} for name in trees}
     for i in range(args.rounds):
         order = list(trees) if i % 2 == 0 else list(reversed(trees))
         for name in order:
             got = rows[name]
-            r = drive(trees[name], 'sim', str(SIM_SECONDS), str(work))
+            r = drive(trees[name], isolate, 'sim', str(SIM_SECONDS), str(work))
             got.setdefault('tsm-sim x real time', []).append(SIM_SECONDS / r['seconds'])
-            r = drive(trees[name], 'lockstep', str(args.duration), str(work / f'{name}-{i}'))
-            got.setdefault('lockstep steps/s', []).append(float(RATE.search(r['report']).group(1)))
+            r = drive(trees[name], isolate, 'lockstep', str(args.duration), str(work / f'{name}-{i}'))
+            got.setdefault('lockstep steps/s', []).append(float(found(RATE, r['report'], 'stepping rate')[0]))
             for role, us in r['cpu_us'].items():
                 got.setdefault(f'lockstep CPU us/step {role}', []).append(us)
             if args.realtime:
-                r = drive(trees[name], 'realtime', str(args.realtime), str(work / f'{name}-rt{i}'))
-                late, n = map(int, LATE.search(r['report']).groups())
-                p50, p99 = map(float, LATENCY.search(r['report']).groups())
+                r = drive(trees[name], isolate, 'realtime', str(args.realtime), str(work / f'{name}-rt{i}'))
+                late, n = map(int, found(LATE, r['report'], 'late commands'))
+                p50, p99 = map(float, found(LATENCY, r['report'], 'latency'))
                 got.setdefault('realtime late commands', []).append(late)
                 got.setdefault('realtime latency p50 ms', []).append(p50)
                 got.setdefault('realtime latency p99 ms', []).append(p99)
             if args.analysis:
-                r = drive(trees[name], 'analysis', '0', str(bags[name]))
+                r = drive(trees[name], isolate, 'analysis', '0', str(bags[name]))
                 got.setdefault('analyze_bag messages/s', []).append(messages(bags[name]) / r['seconds'])
-            shutil.rmtree(work / f'{name}-{i}', ignore_errors=True)
-            shutil.rmtree(work / f'{name}-rt{i}', ignore_errors=True)
+            for bag in (f'{name}-{i}', f'{name}-{i}-short', f'{name}-rt{i}'):
+                shutil.rmtree(work / bag, ignore_errors=True)
+        shared = [key for key in rows['this'] if key in rows['base']]   # a role one tree lacks: left out
         print(f'round {i + 1}: ' + '; '.join(
             f'{key}: base {rows["base"][key][-1]:.5g}, this {rows["this"][key][-1]:.5g}'
-            for key in rows['this']), flush=True)
+            for key in shared), flush=True)
     print(f'medians of {args.rounds} rounds, this against the base:')
-    for key in rows['this']:
+    for key in shared:
         old, new = statistics.median(rows['base'][key]), statistics.median(rows['this'][key])
         pairs = [n / o - 1 for n, o in zip(rows['this'][key], rows['base'][key]) if o]
         spread = (f'; round by round {min(pairs) * 100:+.1f} to {max(pairs) * 100:+.1f} %'

@@ -208,6 +208,8 @@ def test_a_shape_encodes_the_bytes_of_encode_joint_state(names, position, veloci
         shape.encode(STAMP, position + (1.0,), velocity, effort)
     with pytest.raises(ValueError, match='holds 0 or'):
         JointStateShape(('a', 'b'), 1)
+    with pytest.raises(ValueError, match='look like an empty one'):
+        JointStateShape(('a',), frame_id_len=2)
 
 
 def mutations(raw: bytes, rng: np.random.Generator, n: int):
@@ -265,7 +267,8 @@ def test_input_guard_gives_the_general_result_for_every_message():
              (c.ENCODER_NAMES, ('position',), dict(position=(0.25, -1.0))),
              (c.ESTIMATE_NAMES, ('position', 'velocity', 'effort'),
               dict(position=(1.0, 2.0), velocity=(3.0, 4.0), effort=(5.0, 6.0))),
-             (c.ESTIMATE_NAMES, ('velocity', 'position'), dict(position=(1.0, 2.0), velocity=(3.0, 4.0)))]
+             (c.ESTIMATE_NAMES, ('velocity', 'position'), dict(position=(1.0, 2.0), velocity=(3.0, 4.0))),
+             ((), ('position',), {})]
     for names, fields, values in cases:
         for k in (None, key):
             node = _Node()

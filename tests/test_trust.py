@@ -189,6 +189,12 @@ def test_a_real_jump_is_followed_and_a_foreign_stream_beside_the_real_one_is_not
         f.accepted()
         now[0] += 0.01
         assert not f.beyond(900 * 10**9 + k * T)
+    # The real loop held up for less than the lead (a loaded machine) while a foreign
+    # stream floods: not followed, however many come.
+    f.accepted()
+    for k in range(100):
+        now[0] += 0.005           # 0.5 s without a real input
+        assert not f.beyond(950 * 10**9 + k * T)
     # The real stream jumps (a stall longer than the lead): followed after STAMP_RESYNC.
     f.accepted()
     now[0] += 5.0

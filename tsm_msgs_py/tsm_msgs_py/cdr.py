@@ -130,8 +130,9 @@ class JointStateShape:
         for n in {0, frame_id_len}:
             block = 4 + n + 1
             block += _pad(8 + block, 4)
-            if block % 8:
-                raise ValueError(f'a frame_id of {n} characters would move the names\' alignment')
+            if block % 8 or (n and block == 8):
+                raise ValueError(f'a frame_id of {n} characters would move the names\' alignment '
+                                 'or look like an empty one')
             self._frames[12 + block + rest.size] = (12 + block, _U32.pack(n + 1), 16 + n)
         self._fields = [(i, i + n) for i, n in self._value_index() if n]
 

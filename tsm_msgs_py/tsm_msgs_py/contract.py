@@ -56,9 +56,10 @@ PARENT_ENV = 'TSM_PARENT_PID'
 STAMP_LEAD = 100
 # A real jump (a node started late, a stall longer than the lead, a replay with a hole)
 # is followed: STAMP_RESYNC inputs in a row past the window, each newer than the one
-# before and within the lead of it, while nothing was accepted for STAMP_RESYNC periods
+# before and within the lead of it, while nothing was accepted for STAMP_LEAD periods
 # of wall time. A foreign stream beside the real one never gets there: every accepted
-# real input starts the count again.
+# real input starts the count again, and a loop held up for less than the lead (a
+# loaded machine) is not a jump.
 STAMP_RESYNC = 10
 # Seconds a node waits at exit for its readers' acknowledgements, all its topics together
 # (a sample not yet acknowledged is lost with its publisher). Stopped by a signal or

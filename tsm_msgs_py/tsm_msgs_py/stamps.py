@@ -16,7 +16,9 @@ class JumpFollower:
 
     def __init__(self, period_ns: int) -> None:
         self._lead = contract.STAMP_LEAD * period_ns
-        self._quiet = contract.STAMP_RESYNC * period_ns / 1e9
+        # A real jump is a gap longer than the lead: as long in wall time with nothing
+        # accepted (a lockstep loop held up on a loaded machine is not one).
+        self._quiet = self._lead / 1e9
         self._last_wall = -math.inf      # nothing accepted yet: a late start is followed too
         self._run: tuple[int, int] | None = None    # newest time past the window, run length
 
