@@ -68,6 +68,8 @@ def main() -> int:
     node.create_subscription(JointState, c.LOADCELLS, lambda m: started.append(m), qos, raw=True)
     # Every node that reads a topic (and the recorder) must hear us, or the test says nothing.
     readers = {t: c.subscribers_of(t, c.ROLES) for t in TOPICS}
+    if mode == 'echo':
+        readers[c.ENCODERS] += 1      # our own subscription matches our publisher too
     while not started or any(pubs[t].get_subscription_count() < n for t, n in readers.items()):
         if time.monotonic() > deadline:
             counts = {t: p.get_subscription_count() for t, p in pubs.items()}
