@@ -56,7 +56,7 @@ def role_main(role: str, steps: int, work_us: float = 0.0, signed: bool = False)
     from tsm_msgs_py.trust import Tag
 
     key = bytes(range(32)) if signed else None     # as a run's key: every JointState signed and checked
-    signer = Signer(key)
+    writer = Signer(key).writer
 
     rclpy.init()
     sim_time = [Parameter('use_sim_time', value=True)] if role in ('estimator', 'controller') else []
@@ -74,9 +74,6 @@ def role_main(role: str, steps: int, work_us: float = 0.0, signed: bool = False)
                 if verify(raw):
                     inner(raw)
         return node.create_subscription(c.message_class(type_name), topic, callback, qos, raw=True)
-
-    def writer(topic: str, names, **fields):
-        return signer.writer(topic, names, **fields)
 
     state = {'k': 0, 't0': 0.0, 'done': False, 'taken': 0}
     work = busy(work_us)

@@ -124,7 +124,14 @@ class JointStateShape:
         self._unpack_from = rest.unpack_from
         names_block = self._head[8:]
         self._expect = (names_block, *self.counts)
-        self._checks = operator.itemgetter(0, *self._check_index())
+        # In the unpacked tuple: the names block, then each field's count and its values.
+        counts_at, self._fields, i = [], [], 1
+        for n in self.counts:
+            counts_at.append(i)
+            if n:
+                self._fields.append((i + 1, i + 1 + n))
+            i += 1 + n
+        self._checks = operator.itemgetter(0, *counts_at)
         # By message length: where the rest starts, the frame_id's length word, its NUL.
         self._frames = {}
         for n in {0, frame_id_len}:
@@ -134,17 +141,6 @@ class JointStateShape:
                 raise ValueError(f'a frame_id of {n} characters would move the names\' alignment '
                                  'or look like an empty one')
             self._frames[12 + block + rest.size] = (12 + block, _U32.pack(n + 1), 16 + n)
-        self._fields = [(i, i + n) for i, n in self._value_index() if n]
-
-    def _check_index(self) -> list[int]:
-        out, i = [], 1
-        for n in self.counts:
-            out.append(i)
-            i += 1 + n
-        return out
-
-    def _value_index(self) -> list[tuple[int, int]]:
-        return [(i + 1, n) for i, n in zip(self._check_index(), self.counts)]
 
     def encode(self, stamp_ns: int, position: Sequence[float] = (), velocity: Sequence[float] = (),
                effort: Sequence[float] = ()) -> bytes:

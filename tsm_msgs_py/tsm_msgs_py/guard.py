@@ -136,7 +136,7 @@ class InputGuard:
         """The shape the graph publishes ``fields`` of ``names`` in (the fast path of
         :meth:`read`), or None for fields out of contract order or no names."""
         shape = None
-        if names and tuple(f for f in contract.JOINT_STATE_FIELDS if f in fields) == tuple(fields):
+        if names and tuple(f for f in contract.JOINT_STATE_FIELDS if f in fields) == fields:
             shape = JointStateShape(names, *(len(names) * (f in fields) for f in contract.JOINT_STATE_FIELDS),
                                     frame_id_len=trust.TAG_LEN if self._verify is not None else 0)
         self._shapes[names, fields] = shape
