@@ -198,3 +198,28 @@ def test_tsm_sim_refuses_a_split_rig_in_one_line(tmp_path, capsys):
     assert stop.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'joint pulley radius r_o [m] must be the same everywhere' in err[0]
+
+
+@pytest.mark.parametrize('engine', ['compiled', 'python'])
+@pytest.mark.parametrize('field', ['controller_kind', 'estimator_kind'])
+def test_a_kind_the_loop_has_no_branch_for_is_an_error_never_another_kind(engine, field):
+    from tsm_tools.simulator import _law_states, loop_coeffs
+    scenario = load('experiment')
+    plant = TsmPlant(scenario.plant, engine=engine)
+    s, work = plant.buffers()
+    lc = loop_coeffs(scenario)._replace(**{field: 3})
+    with pytest.raises(ValueError, match=f'unknown {field.split("_")[0]} kind'):
+        select(loop.trial, engine)(10, plant.coeffs(), lc, plant.tones, s, work, *_law_states(engine),
+                                   np.zeros((0, loop.N_COLUMNS)))
+
+
+@pytest.mark.parametrize('module, kinds, what', [('controllers', ('adaptive_backstepping', 'pid'), 'controller'),
+                                                 ('estimators', ('tilli', 'euler'), 'estimator')])
+def test_a_kind_of_the_nodes_without_a_loop_kernel_is_one_line_in_the_simulator(monkeypatch, module, kinds, what):
+    import tsm_tools.simulator as sim
+    from tsm_tools.scenarios import ScenarioError
+    monkeypatch.setattr(getattr(sim, module), 'KINDS', kinds)
+    scenario = load('rig-experiment', values={'tsm_controller': {'kind': 'cascade'},
+                                              'tsm_estimator': {'kind': 'lowpass'}})
+    with pytest.raises(ScenarioError, match=rf"^{what} kind '\w+' has no offline loop kernel"):
+        sim.loop_coeffs(scenario)

@@ -77,7 +77,7 @@ def test_cli_json_has_the_promised_keys(tmp_path):
 
 @pytest.mark.parametrize('args,message', [
     (['--scenario', 'nope'], "unknown scenario 'nope'"),
-    (['--scenario', 'experiment', '--duration', '0'], '--duration must be > 0'),
+    (['--scenario', 'experiment', '--duration', '0'], '--duration must be a finite number of seconds > 0'),
     (['--scenario', 'experiment', '--seed', '-3'], '--seed must be >= 0'),
     (['--scenario', 'experiment', '--params', '/no/such.yaml'], 'does not exist'),
 ])

@@ -309,7 +309,7 @@ trials: 3
 
 def test_tune_resumes_its_study_and_writes_params_tsm_sim_takes(cluster, tmp_path):
     import optuna
-    from tsm_tools.tune import CANDIDATE, parse_tune
+    from tsm_tools.tune import CANDIDATE, parse_tune, round_gain
     f = tmp_path / 'pid.yaml'
     f.write_text(TUNE)
     params = tmp_path / 'pid-params.yaml'
@@ -323,7 +323,7 @@ def test_tune_resumes_its_study_and_writes_params_tsm_sim_takes(cluster, tmp_pat
     s = load('rig-experiment', overrides=params)
     assert s.controller.kind == 'pid'
     assert (s.controller.pid.kp, s.controller.pid.ki, s.controller.pid.kd) == tuple(
-        best.params[k] for k in ('pid.kp', 'pid.ki', 'pid.kd'))
+        round_gain(best.params[k]) for k in ('pid.kp', 'pid.ki', 'pid.kd'))
     # the score is the worst configuration, recomputed here in this process
     spec = parse_tune(TUNE)
     from tsm_tools.sweep import run_batch
@@ -441,7 +441,16 @@ def test_the_tuned_files_come_from_tsm_tune(cluster, tmp_path, name):
     p = subprocess.run([BIN / 'tsm-tune', ROOT / 'sweeps' / f'tune-{name}.yaml', '--params', out,
                         '--scheduler', cluster.address, '--no-progress'], capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr
-    assert out.read_text() == (ROOT / 'sweeps' / 'tuned' / f'{name}.yaml').read_text()
+    got, want = out.read_text(), (ROOT / 'sweeps' / 'tuned' / f'{name}.yaml').read_text()
+    # The same trial, and each gain to its GAIN_DIGITS: the search's last bits differ
+    # between machines, so a rounding may land one unit apart.
+    assert got.splitlines()[0] == want.splitlines()[0]
+    gains = [yaml.safe_load(t)['tsm_controller']['ros__parameters'] for t in (got, want)]
+    assert gains[0]['kind'] == gains[1]['kind']
+    kind = gains[0]['kind']
+    assert gains[0][kind].keys() == gains[1][kind].keys()
+    for k, v in gains[1][kind].items():
+        assert float(f'{v:.6g}') == v and gains[0][kind][k] == pytest.approx(v, rel=2e-5), k
 
 
 # --- what a clumsy or unlucky user does (each once broke) -------------------------------

@@ -4,8 +4,8 @@ tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping
     adaptive_backstepping:
-      alpha_1: 23.25115552150125
-      alpha_2: 6.829369798373098
-      k_theta: 0.01286128242368425
-      k_m: 0.0068560497565808955
-      k_D: 0.0834123482073033
+      alpha_1: 23.2512
+      alpha_2: 6.82937
+      k_theta: 0.0128613
+      k_m: 0.00685605
+      k_D: 0.0834123

@@ -4,6 +4,6 @@ tsm_controller:
   ros__parameters:
     kind: pid
     pid:
-      kp: 9.852668258735783
-      ki: 146.36058774178156
-      kd: 1.931355082477662
+      kp: 9.85267
+      ki: 146.361
+      kd: 1.93136

@@ -111,4 +111,6 @@ def update(kind: int, p: EstimatorCoeffs, s, position: float) -> tuple[float, fl
         return tilli(p, s, position)
     if kind == EULER:
         return euler(p, s, position)
-    return lowpass(p, s, position)
+    if kind == LOWPASS:
+        return lowpass(p, s, position)
+    raise ValueError('estimators.update: unknown estimator kind')   # never another kind's result

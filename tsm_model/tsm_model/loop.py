@@ -97,8 +97,10 @@ def trial(n: int, pc: PlantCoeffs, lc: LoopCoeffs, tones, s, work, est_a, est_j,
                                                            xa, xda, xdda, yj, ydj)
         elif lc.controller_kind == controllers.PID:
             u, clipped = controllers.pid(lc.pid, ctl, y_r, yd_r, yj, ydj)
-        else:
+        elif lc.controller_kind == controllers.CASCADE:
             u, clipped = controllers.cascade(lc.cascade, ctl, y_r, yd_r, xa, xda, yj)
+        else:   # a kind with no branch here must never run as another
+            raise ValueError('loop.trial: unknown controller kind')
         applied = plant.saturate(u, pc.u_max)
         if record:
             row = series[k]

@@ -179,6 +179,46 @@ def _seed(text: str | None) -> int | None:
         return None
 
 
+LIMIT_KEYS = ('mse_encoder_max', 'worse_than')
+WORSE_THAN_KEYS = ('scenario', 'factor')
+
+
+def _positive(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        raise ValueError(f'{where}: {value!r} is not a finite number > 0')
+    return float(value)
+
+
+def parse_limits(raw: Any, source: str) -> dict[str, dict[str, Any]]:
+    """A limits file's document checked: {scenario: {mse_encoder_max: X, worse_than:
+    {scenario: S, factor: F}}}, numbers finite and > 0; any other key or value is a
+    one-line ValueError naming it (a misspelt key would check nothing, silently)."""
+    if not isinstance(raw, dict) or not raw:
+        raise ValueError(f'{source}: must map scenario names to limits')
+    out: dict[str, dict[str, Any]] = {}
+    for scen, rule in raw.items():
+        where = f'{source}: {scen}'
+        if not isinstance(rule, dict) or not rule:
+            raise ValueError(f'{where}: must hold {" and/or ".join(LIMIT_KEYS)}')
+        for key in rule:
+            if key not in LIMIT_KEYS:
+                raise ValueError(f'{where}: unknown key {key!r} (one of {", ".join(LIMIT_KEYS)})')
+        checked: dict[str, Any] = {}
+        if 'mse_encoder_max' in rule:
+            checked['mse_encoder_max'] = _positive(f'{where}.mse_encoder_max', rule['mse_encoder_max'])
+        if 'worse_than' in rule:
+            worse = rule['worse_than']
+            if not isinstance(worse, dict) or not isinstance(worse.get('scenario'), str):
+                raise ValueError(f'{where}.worse_than: must hold scenario (a name) and factor')
+            for key in worse:
+                if key not in WORSE_THAN_KEYS:
+                    raise ValueError(f'{where}.worse_than: unknown key {key!r} (one of {", ".join(WORSE_THAN_KEYS)})')
+            checked['worse_than'] = {'scenario': worse['scenario'],
+                                     'factor': _positive(f'{where}.worse_than.factor', worse.get('factor', 1.0))}
+        out[str(scen)] = checked
+    return out
+
+
 def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:
     """Every limit a bag breaks, one line each (empty when all hold)."""
     broken = []

@@ -9,13 +9,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from tsm_estimator.velocity_estimator import ESTIMATORS
 from tsm_msgs_py import contract as c
-from tsm_tools.analysis import BagReport, analyze_bag, check_limits, group_table, reestimate
+from tsm_tools import safe_yaml
+from tsm_tools.analysis import BagReport, analyze_bag, check_limits, group_table, parse_limits, reestimate
 from tsm_tools.bag import BagError, custom_data, read_series, scan_bag, tracking
-from tsm_tools.cli import CliError, fail
+from tsm_tools.cli import CliError, fail, os_error, out_dir
 
 PROG = 'tsm-analyze'
 
@@ -81,13 +81,17 @@ def main(argv: list[str] | None = None) -> int:
         limits = None
         if args.check is not None:
             try:
-                limits = yaml.safe_load(args.check.read_text())
+                limits = safe_yaml.load_file(args.check, f'limits {args.check}')
             except OSError as exc:
                 raise CliError(f'cannot read limits {args.check}: {exc.strerror}') from None
-            except yaml.YAMLError:
-                raise CliError(f'limits {args.check} is not valid YAML') from None
-            if not isinstance(limits, dict):
-                raise CliError(f'limits {args.check} must map scenario names to limits')
+            except safe_yaml.YamlError as exc:
+                raise CliError(str(exc)) from None
+            try:
+                limits = parse_limits(limits, f'limits {args.check}')
+            except ValueError as exc:
+                raise CliError(str(exc)) from None
+        if args.plot is not None:
+            out_dir('--plot', args.plot)
         # A glob over a bag folder (bags/reference/*) picks up files beside the bags: said, skipped.
         bags = [b for b in args.bags if b.is_dir() or b.suffix == '.mcap' or not b.exists()]
         if bags:
@@ -126,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except (CliError, BagError) as exc:
         fail(PROG, str(exc))
+    except OSError as exc:      # a figure that cannot be written
+        fail(PROG, os_error(exc))
     except KeyboardInterrupt:
         fail(PROG, 'interrupted', 130)
 

@@ -13,10 +13,10 @@ from pathlib import Path
 from typing import Iterable
 
 import numpy as np
-import yaml
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py.cdr import CdrError, joint_state_layout
+from tsm_tools import safe_yaml
 
 
 
@@ -126,8 +126,15 @@ def decode_parts(topic: str, parts: list) -> 'Series':
     return series
 
 
-def mcap_files(bag: Path) -> list[Path]:
-    """The .mcap files of a bag directory, or a one-line :class:`BagError`."""
+def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
+    """The .mcap files of a bag, or a one-line :class:`BagError`.
+
+    A bag folder is the files its metadata.yaml lists (``relative_file_paths``): an .mcap
+    beside them (a file of another run dropped in) is refused, never read into the result.
+    Without metadata.yaml (a recorder killed before it closed the bag), or with one that
+    cannot be read and ``damaged_metadata`` (recovery), the folder must hold exactly one
+    .mcap file.
+    """
     bag = Path(bag)
     if not bag.exists():
         raise BagError(f'{bag}: no such bag')
@@ -135,15 +142,38 @@ def mcap_files(bag: Path) -> list[Path]:
         if bag.suffix == '.mcap':
             return [bag]
         raise BagError(f'{bag}: not a bag (expected a rosbag2 directory or an .mcap file)')
-    files = sorted(bag.glob('*.mcap'))
-    if not files:
-        raise BagError(f'{bag}: not a bag (no .mcap file in it)')
+    found = sorted(bag.glob('*.mcap'))
+    try:
+        listed = metadata(bag).get('relative_file_paths') if (bag / 'metadata.yaml').is_file() else None
+    except BagError:
+        if not damaged_metadata:
+            raise
+        listed = None
+    if listed is None:
+        if not found:
+            raise BagError(f'{bag}: not a bag (no .mcap file in it)')
+        if len(found) > 1:
+            raise BagError(f'{bag}: {len(found)} .mcap files and no metadata.yaml to say which are the bag\'s '
+                           f'({", ".join(p.name for p in found)})')
+        files = found
+    else:
+        if not isinstance(listed, list) or not listed or not all(isinstance(n, str) for n in listed):
+            raise BagError(f'{bag}: metadata.yaml: relative_file_paths is not a list of file names')
+        files = []
+        for name in listed:
+            path = bag / name
+            if Path(name).is_absolute() or path.parent.resolve() != bag.resolve() or path.suffix != '.mcap':
+                raise BagError(f'{bag}: metadata.yaml lists {name!r}, not an .mcap file of the bag folder')
+            if not path.exists():
+                raise BagError(f'{path}: listed in metadata.yaml but missing')
+            files.append(path)
+        stray = [p.name for p in found if p not in files]
+        if stray:
+            raise BagError(f'{bag / stray[0]}: not one of the files metadata.yaml lists; move it out of the bag')
+    for path in files:
+        if not path.is_file():
+            raise BagError(f'{path}: not a file')
     return files
-
-
-# libyaml when PyYAML has it: a run's metadata holds every node's parameters, and the pure
-# Python parser took longer over it than the whole analysis of a two-minute bag.
-_YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 
 def metadata(bag: Path) -> dict:
@@ -152,9 +182,9 @@ def metadata(bag: Path) -> dict:
     if not path.is_file():
         return {}
     try:
-        data = yaml.load(path.read_text(), Loader=_YAML_LOADER)
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise BagError(f'{path}: metadata.yaml is not valid YAML') from None
+        data = safe_yaml.load_file(path, f'{path}: metadata.yaml')
+    except safe_yaml.YamlError as exc:
+        raise BagError(str(exc)) from None
     except OSError as exc:
         raise BagError(f'{path}: cannot read metadata.yaml ({exc.strerror})') from None
     if data is None:
@@ -185,8 +215,8 @@ def run_file_data(bag: Path) -> dict[str, str] | None:
     .mcap), or None if it cannot be read."""
     from tsm_tools.bag_writer import RUN_FILE
     try:
-        custom = json.loads((Path(bag) / RUN_FILE).read_text())
-    except (OSError, ValueError):
+        custom = json.loads(safe_yaml.read_text(Path(bag) / RUN_FILE))
+    except (OSError, ValueError, RecursionError):   # YamlError and a JSON error are ValueErrors
         return None
     return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else None
 

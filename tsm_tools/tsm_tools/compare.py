@@ -24,6 +24,7 @@ import yaml
 
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.cli import CliError, run
+from tsm_tools.run_config import check_duration
 from tsm_tools.scenarios import Scenario, ScenarioError, load
 from tsm_tools.simulator import TrialResult, simulate_batch, trial_cost
 
@@ -205,8 +206,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     def body() -> int:
-        if not args.duration > 0:
-            raise CliError(f'--duration must be > 0 (got {args.duration})')
+        try:
+            check_duration(args.duration, load('rig-experiment').plant.period)
+        except ValueError as exc:
+            raise CliError(f'--duration {exc}') from None
         c = compare(args.duration)
         if args.plot:
             print(f'wrote {plot(c, args.plot)}', file=sys.stderr)

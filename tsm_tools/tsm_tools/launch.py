@@ -18,7 +18,7 @@ from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.bag import BagError
-from tsm_tools.cli import CliError, fail
+from tsm_tools.cli import MAX_WAIT, CliError, check_range, fail
 from tsm_tools.domains import DOMAIN_ID_MAX
 from tsm_tools.graph_runner import STOP, Interrupted, RunFailed, RunResult, run_graph
 from tsm_tools.run_config import (
@@ -88,10 +88,8 @@ def check_arguments(args: argparse.Namespace) -> tuple[float, list[tuple[Scenari
         args.namespace = c.check_namespace(args.namespace)
     except ValueError as exc:
         raise CliError(f'--namespace: {exc}') from None
-    if not (math.isfinite(args.start_timeout) and args.start_timeout > 0):
-        raise CliError(f'--start-timeout must be a finite number of seconds > 0 (got {args.start_timeout})')
-    if not math.isfinite(args.grace) or args.grace < 0:
-        raise CliError(f'--grace must be a finite number of seconds >= 0 (got {args.grace})')
+    check_range('--start-timeout', args.start_timeout, 0.0, MAX_WAIT, low_open=True)
+    check_range('--grace', args.grace, 0.0, MAX_WAIT)
     try:
         trust.load_key()
     except trust.RunKeyError as exc:

@@ -28,7 +28,7 @@ from tsm_msgs_py import contract as c
 
 from tsm_tools.bag import BagError, check_types, custom_data, mcap_files, run_file_data
 from tsm_tools.bag_writer import BagWriter, rosbag2_qos
-from tsm_tools.cli import CliError, fail
+from tsm_tools.cli import CliError, fail, os_error, out_dir
 from tsm_tools.mcap_scan import McapFormatError, Scan, scan
 from tsm_tools.run_config import LOOP_ROLES
 
@@ -105,7 +105,7 @@ def recover(bag: Path, out: Path) -> Recovery:
         namespace = '/'
     rows = []
     types: dict[str, str] = {}
-    for path in mcap_files(bag):
+    for path in mcap_files(bag, damaged_metadata=True):
         if path.stat().st_size == 0:
             rec.notes.append(f'{path.name} is empty')
             continue
@@ -153,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         bag = args.bag.resolve()
         out = args.out or bag.with_name(bag.name + '-recovered')
+        if not out.exists():
+            out_dir('--out', out.parent)
         rec = recover(bag, out)
         print(f'{out}: {sum(rec.counts.values())} messages recovered')
         for topic, n in sorted(rec.counts.items()):
@@ -162,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except (CliError, BagError) as exc:
         fail(PROG, str(exc))
+    except OSError as exc:
+        fail(PROG, os_error(exc))
 
 
 if __name__ == '__main__':

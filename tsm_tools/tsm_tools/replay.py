@@ -20,9 +20,10 @@ import numpy as np
 
 from tsm_msgs_py import contract as c
 from tsm_tools.bag import BagError, iter_raw, scan_bag
-from tsm_tools.cli import CliError, fail
+from tsm_tools.cli import MAX_WAIT, CliError, check_range, fail
 
 PROG = 'tsm-replay'
+MIN_RATE, MAX_RATE = 1e-3, 1e3     # speed factors: a 20 s bag in 5.6 h, or in 20 ms
 
 
 def load_messages(bag: Path, topics: list[str] | None) -> tuple[list[tuple[int, str, bytes]], dict[str, str]]:
@@ -61,8 +62,8 @@ def main(argv: list[str] | None = None) -> int:
                    'tsm-launch --namespace; default /: the contract names)')
     args = p.parse_args(argv)
     try:
-        if not args.rate > 0:
-            raise CliError(f'--rate must be > 0 (got {args.rate})')
+        check_range('--rate', args.rate, MIN_RATE, MAX_RATE)
+        check_range('--start-timeout', args.start_timeout, 0.0, MAX_WAIT)
         try:
             args.namespace = c.check_namespace(args.namespace)
         except ValueError as exc:

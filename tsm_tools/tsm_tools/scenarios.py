@@ -26,6 +26,7 @@ from tsm_msgs_py.params import ParameterError, ParamGroup, build, flatten, iter_
 from tsm_controller.watchdog import WatchdogParams
 from tsm_plant.plant import PlantParams
 from tsm_plant.run_params import PlantRunParams
+from tsm_tools import safe_yaml
 
 NODES = {'tsm_plant': PlantParams, 'tsm_estimator': EstimatorConfig, 'tsm_controller': ControllerConfig}
 # Node-level groups besides the core's (run mode, safe state, watchdog), with their prefix.
@@ -87,9 +88,11 @@ SECTION_KEY = 'ros__parameters'
 
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
-        text = path.read_text()
+        text = safe_yaml.read_text(path)
     except OSError as exc:
         raise ScenarioError(f'cannot read {path}: {exc.strerror}') from None
+    except safe_yaml.YamlError as exc:
+        raise ScenarioError(str(exc)) from None
     return copy.deepcopy(_parse_yaml(text, path))
 
 
@@ -97,9 +100,9 @@ def _read_yaml(path: Path) -> dict[str, Any]:
 def _parse_yaml(text: str, path: Path) -> dict[str, Any]:
     """Parsed once per file content (sweeps load one scenario for every trial)."""
     try:
-        data = yaml.load(text, Loader=ParamLoader)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f'{path} is not valid YAML: {str(exc).splitlines()[0]}') from None
+        data = safe_yaml.load(text, str(path), loader=ParamLoader)
+    except safe_yaml.YamlError as exc:
+        raise ScenarioError(str(exc)) from None
     if data is None:
         return {}
     if not isinstance(data, dict):

@@ -11,11 +11,14 @@ from pathlib import Path
 from tsm_model.engine import ENGINES
 from tsm_msgs_py.params import ParameterError
 from tsm_plant.plant import PlantFault
+from tsm_model.loop import N_COLUMNS
 from tsm_tools.cli import CliError, run
+from tsm_tools.run_config import check_duration
 from tsm_tools.scenarios import ScenarioError, available, load
 from tsm_tools.simulator import SimResult, simulate
 
 PROG = 'tsm-sim'
+SERIES_MAX_BYTES = 2 * 2**30    # the series tsm-sim holds in memory
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -47,9 +50,18 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
 
     def body() -> int:
-        if args.duration is not None and not args.duration > 0:
-            raise CliError(f'--duration must be > 0 (got {args.duration})')
         scenario = load(args.scenario, overrides=args.params)
+        if args.duration is not None:
+            try:
+                check_duration(args.duration, scenario.plant.period)
+            except ValueError as exc:
+                raise CliError(f'--duration {exc}') from None
+        duration = scenario.sim.duration if args.duration is None else args.duration
+        longest = SERIES_MAX_BYTES // (N_COLUMNS * 8) * scenario.plant.period
+        if duration > longest:
+            raise CliError(f'--duration {duration:g} s: its time series would take more than '
+                           f'{SERIES_MAX_BYTES / 2**30:g} GiB; tsm-sim runs at most {longest:g} s '
+                           '(tsm-sweep keeps metrics only)')
         if args.seed is not None:
             if args.seed < 0:
                 raise CliError(f'--seed must be >= 0 (got {args.seed})')

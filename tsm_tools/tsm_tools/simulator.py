@@ -27,7 +27,7 @@ from tsm_model import controllers, estimators, loop
 from tsm_model.engine import check, select
 from tsm_plant.plant import PlantFault, TsmPlant
 from tsm_tools.analysis import mse
-from tsm_tools.scenarios import Scenario
+from tsm_tools.scenarios import Scenario, ScenarioError
 
 COLUMNS = loop.COLUMNS
 
@@ -89,15 +89,27 @@ class SimResult:
                 'saturated_controller': self.saturated_controller}
 
 
+def kernel_kind(kinds: tuple[str, ...], kind: str, what: str) -> int:
+    """The loop kernel's number for ``kind``; a kind it has no branch for is an error
+    (the node graph may run it, the offline simulator cannot, and never as another)."""
+    try:
+        return kinds.index(kind)
+    except ValueError:
+        raise ScenarioError(f'{what} kind {kind!r} has no offline loop kernel (tsm_model has '
+                            f'{", ".join(kinds)}): run it in the node graph (tsm-launch)') from None
+
+
 def loop_coeffs(scenario: Scenario) -> loop.LoopCoeffs:
     """The estimator, controller and reference of ``scenario`` as the loop kernel takes them."""
     ctl, est = scenario.controller, scenario.estimator
     ab = ctl.adaptive_backstepping
+    estimator_kind = kernel_kind(estimators.KINDS, est.kind, 'estimator')
+    controller_kind = kernel_kind(controllers.KINDS, ctl.kind, 'controller')
     return loop.LoopCoeffs(
         period_ns=int(round(scenario.plant.period * 1e9)),
         truth_feedback=scenario.sim.feedback == 'truth',
-        estimator_kind=estimators.KINDS.index(est.kind), estimator=getattr(est, est.kind).coeffs(),
-        controller_kind=controllers.KINDS.index(ctl.kind), adaptive=ab.coeffs(), pid=ctl.pid.coeffs(),
+        estimator_kind=estimator_kind, estimator=getattr(est, est.kind).coeffs(),
+        controller_kind=controller_kind, adaptive=ab.coeffs(), pid=ctl.pid.coeffs(),
         cascade=ctl.cascade.coeffs(),
         m_hat_0=ab.m_hat_0, D_hat_0=ab.D_hat_0, reference=ctl.reference.coeffs())
 

@@ -190,14 +190,27 @@ def prepare(out: Path, spec: SweepSpec, resume: bool, *, create: bool = True) ->
 
 # --- the cluster -----------------------------------------------------------------------
 
+WORKERS_PER_CORE = 4     # a local cluster's bound: each worker is a process with its kernels
+
+
+def check_workers(scheduler: str | None, workers: int | None) -> int | None:
+    """``workers`` if a local cluster can start them here, else a one-line CliError."""
+    if scheduler is not None and workers is not None:
+        raise CliError('--workers is for the local cluster; with --scheduler the cluster has its own')
+    cores = os.cpu_count() or 1
+    if workers is not None and workers > WORKERS_PER_CORE * cores:
+        raise CliError(f'--workers {workers}: more than {WORKERS_PER_CORE * cores} ({WORKERS_PER_CORE} a core) '
+                       f'would only wait on each other; give a --scheduler for a bigger cluster')
+    return workers
+
+
 def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
     """A Dask client: on ``scheduler``, or on a new local cluster (127.0.0.1)."""
     import logging
     from distributed import Client
     logging.getLogger('distributed').setLevel(logging.ERROR)
     if scheduler is not None:
-        if workers is not None:
-            raise CliError('--workers is for the local cluster; with --scheduler the cluster has its own')
+        check_workers(scheduler, workers)
         client = _client_within(scheduler, timeout)
         try:
             client.wait_for_workers(1, timeout=timeout)
@@ -205,7 +218,7 @@ def connect(scheduler: str | None, workers: int | None, timeout: float = 10.0):
             client.close()
             raise CliError(f'--scheduler {scheduler}: no worker joined within {timeout:g} s') from None
         return client, None
-    n = workers or os.cpu_count() or 1
+    n = check_workers(scheduler, workers) or os.cpu_count() or 1
     # The worker processes inherit an ignored SIGINT: Ctrl+C in a terminal reaches the
     # whole process group, and only this process should act on it (and close them).
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -319,6 +332,7 @@ def serial(spec: SweepSpec) -> list[dict]:
 # --- command line ----------------------------------------------------------------------
 
 def _run(args: argparse.Namespace) -> int:
+    check_workers(args.scheduler, args.workers)
     spec = read(Path(args.spec))
     out = Path(args.out)
     done = prepare(out, spec, args.resume, create=False)

@@ -31,9 +31,9 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import yaml
 
 from tsm_msgs_py.params import flatten
+from tsm_tools import safe_yaml
 from tsm_tools import scenarios
 from tsm_tools.scenarios import NODES, Scenario, ScenarioError, available, load, read_sections, scenario_dir
 
@@ -321,9 +321,11 @@ def _scenario(raw: Any, base_dir: Path | None) -> tuple[str, str | None]:
     if base_dir is not None and not path.is_absolute():
         path = base_dir / path
     try:
-        return str(path), path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f'scenario: cannot read {path} ({getattr(exc, "strerror", None) or exc})') from None
+        return str(path), safe_yaml.read_text(path, f'scenario: {path}')
+    except OSError as exc:
+        raise SpecError(f'scenario: cannot read {path} ({exc.strerror})') from None
+    except safe_yaml.YamlError as exc:
+        raise SpecError(str(exc)) from None
 
 
 def _seeds(raw: Any) -> tuple[int, ...]:
@@ -360,9 +362,9 @@ def parse(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.'),
     scenario with the node specs, so a bad name or value fails here, in one line.
     ``check=False`` (reading a finished sweep's own copy) builds the trials only."""
     try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SpecError(f'{source}: not YAML ({str(exc).splitlines()[0]})') from None
+        raw = safe_yaml.load(text, source)
+    except safe_yaml.YamlError as exc:
+        raise SpecError(str(exc)) from None
     raw = _mapping(source, raw)
     unknown = sorted(str(k) for k in set(raw) - KEYS)
     if unknown:
@@ -473,9 +475,8 @@ def read_text(path: Path) -> str:
     if not path.is_file():
         raise SpecError(f'{path}: no such file')
     try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise SpecError(f'{path}: not a text (UTF-8) file') from None
+        return safe_yaml.read_text(path)
+    except safe_yaml.YamlError as exc:
+        raise SpecError(str(exc)) from None
     except OSError as exc:
         raise SpecError(f'{path}: cannot read it ({exc.strerror})') from None
-    return text

@@ -23,7 +23,8 @@ statistic of their encoder MSE; a configuration that is not ``ok`` scores inf. T
 lives in Optuna's RDB storage (``sqlite:///OUT.db`` beside the params file by default, or
 a database URL shared by several tuners), so a rerun resumes it until it holds ``trials``
 finished trials. The best set is written as a ROS 2 parameter file that ``tsm-sim
---params`` and ``tsm-launch --params`` take as it is.
+--params`` and ``tsm-launch --params`` take as it is, each gain to GAIN_DIGITS (6)
+significant digits.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
+from tsm_tools import safe_yaml
 from tsm_tools.cli import CliError, positive_int, run
 from tsm_controller.config import KINDS
 from tsm_tools.scenarios import ScenarioError, load
@@ -95,9 +97,9 @@ class TuneSpec:
 
 def parse_tune(text: str, *, source: str = 'spec', base_dir: Path | None = Path('.')) -> TuneSpec:
     try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SpecError(f'{source}: not YAML ({str(exc).splitlines()[0]})') from None
+        raw = safe_yaml.load(text, source)
+    except safe_yaml.YamlError as exc:
+        raise SpecError(str(exc)) from None
     if not isinstance(raw, Mapping):
         raise SpecError(f'{source}: must be a mapping')
     unknown = sorted(set(raw) - KEYS)
@@ -187,13 +189,25 @@ def _nested(values: Mapping[str, Any]) -> dict:
     return out
 
 
+# Significant digits of a written gain: what a search to the objective's noise can tell
+# apart. The search itself differs from machine to machine in its last bits (the
+# compiled loop's floating-point paths), and 17 digits would carry that noise into a
+# committed file.
+GAIN_DIGITS = 6
+
+
+def round_gain(value: float) -> float:
+    """``value`` to GAIN_DIGITS significant digits."""
+    return float(f'{value:.{GAIN_DIGITS}g}')
+
+
 def params_text(spec: TuneSpec, study) -> str:
     finished = [t for t in _finished(study) if math.isfinite(t.value)]
     if not finished:
         raise CliError(f'study {study.study_name!r}: no gain set of the ranges kept every configuration ok '
                        f'and within max_clipped; widen the ranges or run more trials')
     best = min(finished, key=lambda t: t.value)
-    values = {**spec.fixed, **best.params}
+    values = {**spec.fixed, **{k: round_gain(v) for k, v in best.params.items()}}
     head = (f'# tsm-tune: study {study.study_name!r}, best of {len(_finished(study))} trials (trial {best.number}):\n'
             f'# {spec.objective} encoder MSE {best.value:.6g} rad² over {len(spec.configurations.points) * len(spec.configurations.seeds)} '
             f'configurations of {spec.configurations.scenario}\n')
@@ -280,8 +294,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     def body() -> int:
-        from tsm_tools.sweep import cluster
+        from tsm_tools.sweep import check_workers, cluster
         from tsm_tools.sweep_spec import read_text
+        check_workers(args.scheduler, args.workers)
         path = Path(args.spec)
         spec = parse_tune(read_text(path), source=str(path), base_dir=path.parent)
         if args.trials is not None:
