@@ -8,6 +8,8 @@ and an encoder reading with that sample's stamp (the stamps a node expects).
 MODE ``future``: every 10 ms, one message stamped 900 s and up on /tsm/command,
 /tsm/encoders, /tsm/estimate, /tsm/reference and /tsm/truth, and /clock and
 /tsm/recorder/progress at that time (Clocks are never signed).
+MODE ``near-clock``: for every encoder sample it hears, a /clock six periods ahead of it.
+MODE ``clock``: that, and a /clock stream from 900 s up at 20 Hz beside it.
 With TSM_FOREIGN_KEY set, messages are signed with it (an own node gone wrong);
 without, unsigned (any other process). Runs SECONDS after the run starts, then prints
 the number of messages sent.
@@ -51,15 +53,23 @@ def main() -> int:
 
     def on_encoders(raw: bytes) -> None:
         from tsm_msgs_py.cdr import stamp_ns
+        nonlocal sent
         ns = stamp_ns(raw)
         if ns <= echoed[0]:
             return        # our own echo comes back too: one answer a sample, not a flood
         echoed[0] = ns
+        if mode.endswith('clock'):
+            if started_at and time.monotonic() < end_at[0]:
+                clocks[c.CLOCK].publish(c.clock(ns + 6 * 10_000_000))
+                sent += 1
+            return
         send(c.COMMAND, ns, effort=[0.777])
         send(c.ESTIMATE, ns, **values(c.ESTIMATE, 0.3))
         send(c.ENCODERS, ns, position=[0.5, 0.5])
 
-    if mode == 'echo':
+    started_at: list[float] = []
+    end_at = [0.0]
+    if mode in ('echo', 'clock', 'near-clock'):
         node.create_subscription(JointState, c.ENCODERS, on_encoders, qos, raw=True)
     started = []
     node.create_subscription(Clock, c.CLOCK, started.append, qos)
@@ -68,7 +78,7 @@ def main() -> int:
     node.create_subscription(JointState, c.LOADCELLS, lambda m: started.append(m), qos, raw=True)
     # Every node that reads a topic (and the recorder) must hear us, or the test says nothing.
     readers = {t: c.subscribers_of(t, c.ROLES) for t in TOPICS}
-    if mode == 'echo':
+    if mode in ('echo', 'clock', 'near-clock'):
         readers[c.ENCODERS] += 1      # our own subscription matches our publisher too
     while not started or any(pubs[t].get_subscription_count() < n for t, n in readers.items()):
         if time.monotonic() > deadline:
@@ -76,10 +86,19 @@ def main() -> int:
             print(f'the run never started, or not every reader matched: {counts}', file=sys.stderr)
             return 3
         rclpy.spin_once(node, timeout_sec=0.05)
-    end = time.monotonic() + seconds
-    k = 0
+    end = end_at[0] = time.monotonic() + seconds
+    started_at.append(time.monotonic())
+    k, next_far = 0, time.monotonic()
     while time.monotonic() < end:
-        if mode == 'future':
+        if mode == 'clock':     # the far stream every 50 ms; the near clocks as samples come
+            now = time.monotonic()
+            if now >= next_far:
+                clocks[c.CLOCK].publish(c.clock(900 * 10**9 + k * 50_000_000))
+                sent += 1
+                k += 1
+                next_far += 0.05
+            rclpy.spin_once(node, timeout_sec=max(0.0, min(0.005, next_far - now)))
+        elif mode == 'future':
             ns = 900 * 10**9 + k * 10_000_000
             send(c.COMMAND, ns, effort=[0.5])
             for topic in TOPICS[1:]:

@@ -136,6 +136,24 @@ def test_foreign_messages_in_lockstep_change_nothing(tmp_path, clean, mode, sign
         assert counts.get(node, {}).get(kind_here, 0) >= 1, (node, counts)
 
 
+@pytest.mark.parametrize('mode', ['near-clock', 'clock'])
+def test_a_foreign_clock_neither_takes_the_loop_nor_slows_it(tmp_path, clean, mode):
+    """A /clock six periods ahead of every sample (and, ``clock``, a stream from 900 s up
+    beside it) into a signed lockstep run: the run is the clean one, bit for bit, with no
+    command time-out (each costs a second of wall time), and the bag's /clock is the plant's."""
+    dirty, bag = attacked_run(tmp_path, mode, signed_by=None, seconds=4.0)
+    assert (dirty['mse_encoder'], dirty['mse_truth'], dirty['samples']) == \
+        (clean.mse_encoder, clean.mse_truth, clean.samples)
+    np.testing.assert_array_equal(read_series(clean.bag, [c.COMMAND])[c.COMMAND].effort,
+                                  read_series(bag, [c.COMMAND])[c.COMMAND].effort)
+    state = read_series(bag, [c.PLANT_STATE])[c.PLANT_STATE]
+    assert int(state.column('position', 'faults')[-1]) == 0
+    from tsm_tools.bag import iter_raw
+    from tsm_msgs_py.cdr import stamp_ns as clock_ns
+    stamps = [clock_ns(raw) for _, _, raw in iter_raw(bag, [c.CLOCK])]
+    assert sorted(stamps) == [c.sample_ns(k, 0.01) for k in range(clean.samples)]
+
+
 @pytest.mark.parametrize('signed_by,args', [(None, ()), ('run', ()), (None, ('--unsigned',))],
                          ids=['unsigned', 'signed', 'unsigned-run'])
 def test_future_stamped_messages_in_realtime_are_never_applied(tmp_path, signed_by, args):
@@ -158,17 +176,6 @@ def test_future_stamped_messages_in_realtime_are_never_applied(tmp_path, signed_
     assert 'rejected_stamp' not in counts.get('tsm_plant', {}), counts
 
 
-def test_plausible_clock_ignores_jumps_no_plant_makes():
-    from tsm_msgs_py.stamps import PlausibleClock
-    clock = PlausibleClock(10_000_000)
-    assert clock.update(10_000_000) and clock.ns == 10_000_000
-    assert not clock.update(900 * 10**9) and clock.ns == 10_000_000     # foreign
-    assert clock.update(20_000_000) and clock.ns == 20_000_000          # the plant goes on
-    assert clock.update(15_000_000) and clock.ns == 20_000_000          # never backwards
-    lead = c.STAMP_LEAD * 10_000_000
-    assert clock.update(20_000_000 + lead) and not clock.update(20_000_000 + 2 * lead + 1)
-
-
 def test_stamp_horizon_is_the_lead_past_the_newest_known_time():
     from tsm_msgs_py.stamps import stamp_horizon
     lead = c.STAMP_LEAD * 10_000_000
@@ -179,7 +186,7 @@ def test_stamp_horizon_is_the_lead_past_the_newest_known_time():
 
 def test_a_real_jump_is_followed_and_a_foreign_stream_beside_the_real_one_is_not(monkeypatch):
     import time as _time
-    from tsm_msgs_py.stamps import JumpFollower, PlausibleClock
+    from tsm_msgs_py.stamps import JumpFollower
     now = [100.0]
     monkeypatch.setattr(_time, 'monotonic', lambda: now[0])
     T = 10_000_000
@@ -203,8 +210,30 @@ def test_a_real_jump_is_followed_and_a_foreign_stream_beside_the_real_one_is_not
     # Times that are not one stream (not newer, or far apart) start the count again.
     f = JumpFollower(T)
     assert not any(f.beyond(10**12 * (k % 2 + 1)) for k in range(30))
-    # The clock: a late start far from 0 is followed too.
-    clock = PlausibleClock(T)
-    results = [clock.update(50 * 10**9 + k * T) for k in range(c.STAMP_RESYNC + 1)]
-    assert results[:c.STAMP_RESYNC - 1] == [False] * (c.STAMP_RESYNC - 1) and all(results[c.STAMP_RESYNC - 1:])
-    assert clock.ns == 50 * 10**9 + c.STAMP_RESYNC * T
+    # A late start far from 0 (nothing accepted yet) is followed too.
+    f = JumpFollower(T)
+    results = [f.beyond(50 * 10**9 + k * T) for k in range(c.STAMP_RESYNC)]
+    assert results == [False] * (c.STAMP_RESYNC - 1) + [True]
+
+
+def test_the_recorder_keeps_only_the_plants_clock():
+    from tsm_tools.recorder_node import ClockMatch
+    kept, refused = [], []
+    m = ClockMatch(lambda s, raw: kept.append(s), refused.append, keep=8)
+    T = 10_000_000
+    m.clock(0, b'0')              # before its sample, as the plant publishes them
+    m.sample(0)
+    m.sample(T)                   # a sample whose /clock comes after it
+    m.clock(T, b'1')
+    m.clock(T, b'1')              # heard twice: once
+    for k in range(100):          # a flood of future stamps
+        m.clock(900 * 10**9 + k, b'x')
+    m.clock(2 * T, b'2')          # the plant's next one still gets in
+    m.sample(2 * T)
+    m.clock(0, b'0')              # an old one
+    assert kept == [0, T, 2 * T]
+    assert sum(refused) == 1 + 93 + 1
+    m.clock(3 * T - 1, b'y')      # off the plant's samples: gone at the next one
+    m.sample(3 * T)
+    assert sum(refused) == 1 + 93 + 1 + 1 and kept == [0, T, 2 * T]
+    assert len(m._clocks) == 7 and min(m._clocks) > 3 * T     # bounded: the flood's first ones

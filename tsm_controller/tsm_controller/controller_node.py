@@ -4,8 +4,9 @@ Reacts to each estimate; the command, reference and controller state carry its s
 
 Watchdog: when no fresh estimate has come for ``watchdog.periods`` control periods, the
 node commands zero torque, warns once, counts the event and reports it on /diagnostics;
-it resumes with the first fresh estimate. Time is the sample clock: the node's sim time in lockstep
-(the plant keeps stepping on its command time-out), a steady wall clock in realtime.
+it resumes with the first fresh estimate. Time is the sample clock: in lockstep the
+plant's own samples (its signed encoder messages, never the unsigned /clock: see the
+README's trust model), a steady wall clock in realtime.
 
 Realtime, after a stall (the watchdog tripped, or this node itself was held up as long):
 the estimates that queued up meanwhile arrive in a burst, all of them stale. None of
@@ -30,7 +31,7 @@ from tsm_msgs_py.guard import InputGuard, run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
 from tsm_msgs_py.ready import ReadyGate
-from tsm_msgs_py.stamps import PlausibleClock, stamp_horizon, wall_extrapolated
+from tsm_msgs_py.stamps import stamp_horizon, wall_extrapolated
 from tsm_controller.watchdog import WatchdogParams
 
 
@@ -47,11 +48,15 @@ class ControllerNode(TsmNode):
         self.watchdog = ParameterGroup(self, WatchdogParams, prefix='watchdog.',
                                        on_change=self._set_watchdog).value
         self.sub = self.create_subscription(JointState, c.endpoint(c.ESTIMATE), self.on_estimate, qos, raw=True)
+        # Lockstep: the plant's samples, signed, are the node's sample clock.
+        self.samples_sub = self.create_subscription(JointState, c.endpoint(c.ENCODERS), self.on_sample, qos,
+                                                    raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
         self.pubs[c.DIAGNOSTICS] = self.diag
         self.gate = ReadyGate(self, c.CONTROLLER, peers, on_run_end=lambda: self.finish(0))
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.ESTIMATE] = self.sub
+        self.gate.subscriptions[c.ENCODERS] = self.samples_sub
         key = run_key()
         self.signer = Signer(key)
         self.command = self.signer.writer(c.COMMAND, c.COMMAND_NAMES, effort=True)
@@ -62,28 +67,23 @@ class ControllerNode(TsmNode):
         self.period_ns = c.sample_ns(1, self.config.period)
         self.guard = InputGuard(self, 'estimate', c.ESTIMATE, self.events, key,
                                 resync_period_ns=self.period_ns)
+        self.sample_guard = InputGuard(self, 'sample', c.ENCODERS, self.events, key,
+                                       resync_period_ns=self.period_ns)
         self.last_ns: int | None = None       # stamp of the last accepted estimate
         self.last_wall = 0.0
         self.previous: tuple[int, float] | None = None   # stamp, wall time of the last since a trip
         self.paced = 0          # estimates in a row since a trip that came at the sample rate
-        self.clock = PlausibleClock(self.period_ns)   # lockstep: /clock without foreign jumps
-        self.clocks_since = 0     # lockstep: /clock updates since the last accepted estimate
+        self.sample_ns = 0        # lockstep: the newest plant sample accepted (its stamp)
+        self.samples_seen = False
+        self.clocks_since = 0     # lockstep: plant samples since the last accepted estimate
         self.tripped = False
         self.trips = 0
         # Stamped with the newest sim time it holds (never extrapolated past the run's end).
         self.diagnostics = StatusUpdater(
-            self, self.events, lambda: self.clock.ns if self.sim_time else (self.last_ns or 0))
+            self, self.events, lambda: self.sample_ns if self.sim_time else (self.last_ns or 0))
         self.diagnostics.add('watchdog', self.watchdog_status)
         self.sim_time = bool(self.get_parameter('use_sim_time').value)
-        if self.sim_time:
-            # Every /clock update the node's TimeSource applies is a forward jump: the
-            # watchdog rides on it instead of a second /clock subscription.
-            from rclpy.clock import JumpThreshold
-            from rclpy.duration import Duration
-            self._jump = self.get_clock().create_jump_callback(
-                JumpThreshold(min_forward=Duration(nanoseconds=1), min_backward=None,
-                              on_clock_change=False), post_callback=self.on_clock)
-        else:
+        if not self.sim_time:
             from rclpy.clock import Clock as RosClock, ClockType
             self.create_timer(self.config.period, self.on_wall_tick,
                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -91,7 +91,8 @@ class ControllerNode(TsmNode):
     def watchdog_status(self) -> Status:
         values = {'tripped': self.tripped, 'trips': self.trips,
                   'last_estimate_ns': -1 if self.last_ns is None else self.last_ns,
-                  **self.guard.rejected()}
+                  **self.guard.rejected(),
+                  **{f'sample_{k}': v for k, v in self.sample_guard.rejected().items()}}
         if self.tripped:
             return c.WARN, 'tripped: zero torque', values
         if self.last_ns is None:
@@ -102,14 +103,27 @@ class ControllerNode(TsmNode):
         self.watchdog = params
 
     # -- watchdog ---------------------------------------------------------------------
-    def on_clock(self, _jump) -> None:
-        now = self.get_clock().now().nanoseconds
+    def on_sample(self, raw: bytes) -> None:
+        """A plant sample (lockstep): the node's sample clock, and the watchdog's tick.
+
+        Taken only if signed with the run's key and stamped after the last one and within
+        the stamp window (a real jump is followed, as for estimates): an unsigned /clock
+        or a foreign sample stream can neither move this clock nor stall it.
+        """
+        if not self.sim_time:
+            return
+        last = self.sample_ns if self.samples_seen else None
+        got = self.sample_guard.read(raw, c.ENCODER_NAMES, ('position',), report_ns=self.sample_ns, after_ns=last,
+                                     until_ns=stamp_horizon(last, self.sample_ns, self.period_ns))
+        if got is None:
+            return
+        now = self.sample_ns = got[0]
+        self.samples_seen = True
         n = self.watchdog.periods
-        if not self.clock.update(now) or not n or self.last_ns is None:
+        if not n or self.last_ns is None:
             return
         self.clocks_since += 1
-        # The plant publishes one /clock a sample: n of them without an estimate, not one
-        # (unsigned) jump, is what trips the watchdog.
+        # n plant samples without an estimate trip the watchdog.
         if self.clocks_since >= n and now - self.last_ns >= n * self.period_ns:
             self.trip(now)
 
@@ -120,7 +134,7 @@ class ControllerNode(TsmNode):
 
     def trip(self, stamp_ns: int) -> None:
         """Zero torque. Lockstep: a zero command for every sample while tripped (stamped with
-        the /clock the plant published for it: none once the plant has stopped). Realtime:
+        the plant sample it answers: none once the plant has stopped). Realtime:
         no command, since any stamp after the last sample answered may be one the plant
         never publishes; the plant's own ``command_max_age`` is the safe state there (a rig
         driver's must be too)."""
@@ -139,9 +153,10 @@ class ControllerNode(TsmNode):
         self.pubs[c.COMMAND].publish(self.command(stamp_ns, effort=(0.0,)))
 
     def known_ns(self, now: float) -> int:
-        """The newest sim time this node knows: its /clock, or its last estimate plus wall time since."""
+        """The newest sim time this node knows: the plant's newest sample, or its last estimate
+        plus wall time since."""
         if self.sim_time:
-            return self.clock.ns          # kept by on_clock, at every /clock update
+            return self.sample_ns         # kept by on_sample
         return wall_extrapolated(self.last_ns, self.last_wall, now)
 
     def reconfigure(self, config: ControllerConfig) -> None:
@@ -155,7 +170,7 @@ class ControllerNode(TsmNode):
         """Whether this estimate is part of the backlog a stall left.
 
         Lockstep: an estimate of a sample more than the watchdog's periods before the
-        newest /clock (the plant stepped on without it). Realtime, after a trip: unless its stamp
+        newest plant sample (the plant stepped on without it). Realtime, after a trip: unless its stamp
         is within the watchdog's periods of the sample the wall clock says is due (the
         last accepted stamp plus the wall time since). Should the plant's own clock have
         fallen behind the wall, no stamp is ever due: then the stream is taken back once
@@ -163,7 +178,7 @@ class ControllerNode(TsmNode):
         wall clock (a backlog advances a period in microseconds).
         """
         if self.sim_time:
-            return ns < self.clock.ns - self.watchdog.periods * self.period_ns
+            return ns < self.sample_ns - self.watchdog.periods * self.period_ns
         if self.last_ns is None:
             return False
         n = self.watchdog.periods

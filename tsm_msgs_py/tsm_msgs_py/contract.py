@@ -130,7 +130,7 @@ PUBLISHES = {
 SUBSCRIBES = {
     PLANT: (COMMAND, RECORDER_PROGRESS),
     ESTIMATOR: (ENCODERS,),
-    CONTROLLER: (ESTIMATE,),
+    CONTROLLER: (ESTIMATE, ENCODERS),     # the plant's samples: its sample clock in lockstep
     RECORDER: SAMPLE_TOPICS + (DIAGNOSTICS,),
 }
 # What a rig's driver publishes in the plant's place: the encoders always, the loadcells

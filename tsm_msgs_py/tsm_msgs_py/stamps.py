@@ -35,30 +35,8 @@ class JumpFollower:
         return n >= contract.STAMP_RESYNC and time.monotonic() - self._last_wall >= self._quiet
 
 
-class PlausibleClock:
-    """A node's /clock without the jumps no plant makes.
-
-    /clock carries no tag (a Clock has no header), and the plant steps one period at a
-    time: a value more than contract.STAMP_LEAD periods past the last plausible one is
-    ignored, unless it is a real jump (:class:`JumpFollower`). Sim time starts at 0.
-    """
-
-    def __init__(self, period_ns: int) -> None:
-        self.ns = 0
-        self._lead = contract.STAMP_LEAD * period_ns
-        self._follow = JumpFollower(period_ns)
-
-    def update(self, now_ns: int) -> bool:
-        """Take ``now_ns`` (the node clock's time) if plausible; whether it was."""
-        if now_ns > self.ns + self._lead and not self._follow.beyond(now_ns):
-            return False
-        self._follow.accepted()
-        self.ns = max(self.ns, now_ns)
-        return True
-
-
 def wall_extrapolated(last_ns: int | None, last_wall: float, now: float) -> int:
-    """The sim time now, as a node without /clock can be sure of it: its last accepted
+    """The sim time now, as a node can be sure of it without the plant's samples: its last accepted
     stamp plus the wall time since (sim time runs no slower than that); 0 before any."""
     return 0 if last_ns is None else last_ns + int((now - last_wall) * 1e9)
 
@@ -67,9 +45,9 @@ def stamp_horizon(last_ns: int | None, clock_ns: int, period_ns: int) -> int:
     """The latest input stamp a node downstream of the plant can expect now.
 
     Samples are stamped k·T and come one a period: none can be more than
-    contract.STAMP_LEAD periods past the newest sim time the node knows (its /clock in
-    lockstep, its last accepted input). Realtime nodes have no /clock; for them the
-    newest is the last accepted stamp advanced by the wall time since (``clock_ns``).
+    contract.STAMP_LEAD periods past the newest sim time the node knows (``clock_ns``:
+    the plant's newest signed sample in lockstep, or the last accepted stamp advanced by
+    the wall time since).
     """
     known = max(clock_ns, -1 if last_ns is None else last_ns)
     return max(known, 0) + contract.STAMP_LEAD * period_ns

@@ -26,6 +26,52 @@ from tsm_msgs_py.ready import ReadyGate
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter, rosbag2_qos
 
+class ClockMatch:
+    """Which /clock messages are the plant's: those stamped with one of its (signed) encoder
+    samples, each once.
+
+    A Clock has no header to sign, and one stamped S is byte for byte the plant's own
+    /clock of sample S, so it is recorded once the encoder sample S is in, and only then;
+    any other stamp is refused. Both tables are bounded: a flood of foreign stamps
+    evicts the farthest in the future (never the plant's next ones), an encoder sample
+    whose /clock never came is forgotten after ``keep`` newer ones.
+    """
+
+    def __init__(self, record, refused, keep: int = 4 * c.STAMP_LEAD) -> None:
+        self._record, self._refused, self._keep = record, refused, keep
+        self._clocks: dict[int, bytes] = {}    # /clock stamps heard, no encoder sample yet
+        self._samples: set[int] = set()        # encoder stamps without their /clock yet
+        self._newest = -1                      # newest encoder stamp
+
+    def clock(self, stamp: int, raw: bytes) -> None:
+        if stamp in self._samples:
+            self._samples.discard(stamp)
+            self._record(stamp, raw)
+        elif stamp > self._newest and stamp not in self._clocks:
+            self._clocks[stamp] = raw
+            if len(self._clocks) > self._keep:
+                del self._clocks[max(self._clocks)]
+                self._refused(1)
+        else:
+            self._refused(1)     # an old stamp, or one heard already
+
+    def sample(self, stamp: int) -> None:
+        self._newest = max(self._newest, stamp)
+        raw = self._clocks.pop(stamp, None)
+        if raw is not None:
+            self._record(stamp, raw)
+        else:
+            self._samples.add(stamp)
+            if len(self._samples) > self._keep:
+                self._samples.discard(min(self._samples))
+        if self._clocks:     # encoders come in order: a /clock before this sample has no sample now
+            stale = [s for s in self._clocks if s < stamp]
+            for s in stale:
+                del self._clocks[s]
+            if stale:
+                self._refused(len(stale))
+
+
 @dataclass(frozen=True)
 class RecorderParams(ParamGroup):
     bag: str = spec('', doc='bag directory to create (must not exist)')
@@ -81,6 +127,7 @@ class RecorderNode(TsmNode):
             raise ParameterError(f'parameter final_topics is invalid: {bad[0]} is not a recorded sample topic')
         self.expected_topics = final or self.expected_topics
         self.gate = ReadyGate(self, c.RECORDER, peers)
+        self.clocks: ClockMatch | None = None
         qos = c.qos_profile()
         qos_offered = rosbag2_qos(c.QOS_DEPTH)     # every contract publisher offers the one profile
         self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), qos)
@@ -123,6 +170,7 @@ class RecorderNode(TsmNode):
         signed = self.key is not None and topic in {t.name for t in c.TOPICS if t.type == c.JOINT_STATE}
         verify = trust.Tag(self.key, topic).verify if signed else None
         timed = topic in c.SAMPLE_TOPICS     # /clock too, in realtime runs where it is not expected
+        clocks = self.clocks
 
         def on_message(raw: bytes) -> None:
             if self.closed:
@@ -138,6 +186,11 @@ class RecorderNode(TsmNode):
                 # Stamped past the run's last sample: not from this run's loop.
                 self.foreign += 1
                 return
+            if topic == c.ENCODERS and clocks is not None:
+                clocks.sample(stamp)
+            record(stamp, raw)
+
+        def record(stamp: int, raw: bytes) -> None:
             write(conn, stamp, raw)
             counts[topic] += 1
             self.last_message = time.monotonic()
@@ -165,7 +218,20 @@ class RecorderNode(TsmNode):
                 self.complete = True
                 self.finish(0)
 
-        return on_message
+        if topic != c.CLOCK:
+            return on_message
+        clocks = self.clocks = ClockMatch(record, lambda n: setattr(self, 'foreign', self.foreign + n))
+
+        def on_clock(raw: bytes) -> None:
+            if self.closed:
+                return
+            stamp = stamp_ns(raw)
+            if final and stamp > final:
+                self.foreign += 1
+                return
+            clocks.clock(stamp, raw)
+
+        return on_clock
 
     def close(self) -> None:
         if not self.closed:
