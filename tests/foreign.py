@@ -10,6 +10,8 @@ MODE ``future``: every 10 ms, one message stamped 900 s and up on /tsm/command,
 /tsm/recorder/progress at that time (Clocks are never signed).
 MODE ``near-clock``: for every encoder sample it hears, a /clock six periods ahead of it.
 MODE ``clock``: that, and a /clock stream from 900 s up at 20 Hz beside it.
+MODE ``flood-encoders``: bytes that are no JointState on /tsm/encoders, as fast as it can.
+MODE ``flood-ready``: words never heard before on /tsm/ready, as fast as it can.
 With TSM_FOREIGN_KEY set, messages are signed with it (an own node gone wrong);
 without, unsigned (any other process). Runs SECONDS after the run starts, then prints
 the number of messages sent.
@@ -37,6 +39,8 @@ def main() -> int:
     qos = c.qos_profile()
     pubs = {t: node.create_publisher(JointState, t, qos) for t in TOPICS}
     clocks = {t: node.create_publisher(Clock, t, qos) for t in (c.CLOCK, c.RECORDER_PROGRESS)}
+    from std_msgs.msg import String
+    ready = node.create_publisher(String, c.READY, c.ready_qos())
     sent = 0
 
     def send(topic: str, ns: int, **fields) -> None:
@@ -90,7 +94,17 @@ def main() -> int:
     started_at.append(time.monotonic())
     k, next_far = 0, time.monotonic()
     while time.monotonic() < end:
-        if mode == 'clock':     # the far stream every 50 ms; the near clocks as samples come
+        if mode == 'flood-encoders':
+            for _ in range(100):
+                pubs[c.ENCODERS].publish(b'\x00\x01\x00\x00' + os.urandom(60))
+            sent += 100
+            rclpy.spin_once(node, timeout_sec=0)
+        elif mode == 'flood-ready':
+            for _ in range(100):
+                ready.publish(String(data=f'estimator-{sent}'))
+                sent += 1
+            rclpy.spin_once(node, timeout_sec=0)
+        elif mode == 'clock':     # the far stream every 50 ms; the near clocks as samples come
             now = time.monotonic()
             if now >= next_far:
                 clocks[c.CLOCK].publish(c.clock(900 * 10**9 + k * 50_000_000))

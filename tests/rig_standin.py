@@ -55,7 +55,7 @@ def main() -> int:
 
     node.create_subscription(JointState, c.endpoint(c.COMMAND), on_command, qos, raw=True)
     heard: set[str] = set()
-    node.create_subscription(String, c.endpoint(c.READY), lambda m: heard.add(m.data), c.ready_qos())
+    node.create_subscription(String, c.endpoint(c.READY), lambda m: heard.add(c.ready_role(m.data)), c.ready_qos())
     encode = Signer(key).joint_state
 
     deadline = time.monotonic() + 120

@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import functools
 import json
+import os
+import re
+import signal
+import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
 
-from graph_helpers import hold_node_then_stop, kill_node, run_beside, run_until, shared_domain_env
+from graph_helpers import BIN, hold_node_then_stop, kill_node, node_pid, run_beside, run_until, shared_domain_env
 from tsm_msgs_py import contract as c, trust
 from tsm_tools.bag import read_series
 from tsm_tools.graph_runner import run_graph
@@ -147,3 +152,50 @@ def test_lockstep_run_resumes_after_an_estimator_stall_longer_than_the_stamp_lea
     # The estimator did answer the missed samples (the backlog), the controller none.
     est = s[c.ESTIMATE].stamps if c.ESTIMATE in s else read_series(bag, [c.ESTIMATE])[c.ESTIMATE].stamps
     assert np.sum((est > acted[k]) & (est < acted[k + 1])) >= 50
+
+
+def test_a_lockstep_run_with_steps_without_control_is_not_clean_and_says_why(tmp_path):
+    """The estimator held 1.5 s mid-run: the plant times out on the command it waits for
+    (zero torque for that step) and goes on, so the run ends as planned, but not clean:
+    tsm-launch exits 3 naming the time-outs, the bag's problems say them, tsm-analyze agrees."""
+    from tsm_tools.bag import custom_data
+
+    def hold(proc) -> None:
+        pid = node_pid(proc, 'estimator_node')
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(1.5)
+        os.kill(pid, signal.SIGCONT)
+
+    bag = tmp_path / 'held'
+    proc, err = run_until(bag, tmp_path, '--duration', '20', size=200_000, then=hold)
+    last = err.strip().splitlines()[-1]
+    assert proc.returncode == 3, err
+    assert re.fullmatch(rf'tsm-launch: error: the run is not clean \({re.escape(str(bag))}\): '
+                        r'\d+ command time-outs \(zero torque for those steps\)', last), last
+    meta = custom_data(bag)
+    assert meta['run_complete'] == 'true' and json.loads(meta['problems']) == [last.split('): ', 1)[1]]
+    out = subprocess.run([str(BIN / 'tsm-analyze'), str(bag), '--json'], capture_output=True, text=True)
+    report = json.loads(out.stdout)
+    assert out.returncode == 0 and report['complete'] is False and report['faults'] >= 1, report
+    assert report['problems'] == json.loads(meta['problems']) and report['samples'] == 2000
+    assert f'{bag}: not complete: ' in out.stderr
+
+
+def test_a_run_that_makes_no_progress_is_stopped_naming_what_stalled(tmp_path):
+    """The recorder held (SIGSTOP) well past --stall-timeout: the plant waits at its
+    backpressure bound, nothing moves, and tsm-launch stops the run after the stall
+    timeout with one line naming the recorder, instead of hanging."""
+    stall = 5.0     # the least it can be: 5 command time-outs of 1 s
+
+    def hold(proc) -> None:
+        pid = node_pid(proc, 'recorder_node')
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(stall + 6.0)
+        os.kill(pid, signal.SIGCONT)
+
+    bag = tmp_path / 'stalled'
+    proc, err = run_until(bag, tmp_path, '--stall-timeout', str(stall), size=100_000, then=hold)
+    assert proc.returncode == 1, err
+    first = err.strip().splitlines()[0]
+    assert first.startswith(f'tsm-launch: error: the run made no progress for {stall:g} s: stalled: '
+                            'tsm_recorder (the plant waits for it to catch up)'), err

@@ -136,6 +136,69 @@ def test_foreign_messages_in_lockstep_change_nothing(tmp_path, clean, mode, sign
         assert counts.get(node, {}).get(kind_here, 0) >= 1, (node, counts)
 
 
+@pytest.mark.parametrize('mode', ['flood-encoders', 'flood-ready'])
+def test_a_flood_leaves_the_run_clean_or_the_run_says_what_it_lost(tmp_path, clean, mode):
+    """Garbage on /tsm/encoders or never-seen words on /tsm/ready, as fast as a process can
+    send them, into a signed lockstep run: either the clean run bit for bit, every sample
+    there, or exit 3 with one line naming what is not clean; never rc 0 on another result.
+    (run_beside bounds the wall time.)"""
+    domain_id, base = shared_domain_env(tmp_path)
+    base.pop(trust.KEY_ENV, None)
+    bag = tmp_path / 'flooded'
+    foreign, launch = run_beside(
+        [str(HERE / 'foreign.py'), mode, '8'],
+        ['--scenario', 'experiment', '--seed', str(SEED), '--duration', str(DURATION), '--bag', str(bag),
+         '--domain-id', str(domain_id), '--no-progress', '--json'],
+        cwd=tmp_path, helper_env=dict(base, TSM_FOREIGN_KEY=''), launch_env=dict(base, **{trust.KEY_ENV: trust.new_key()}))
+    assert foreign.returncode == 0, (foreign.stderr, launch.stderr[-3000:])
+    assert int(foreign.stdout.strip()) > 10_000, 'the flood was no flood'
+    result = json.loads(launch.stdout.strip().splitlines()[-1])
+    if launch.returncode == 0:
+        assert (result['mse_encoder'], result['mse_truth'], result['samples'], result['problems']) == \
+            (clean.mse_encoder, clean.mse_truth, clean.samples, [])
+    else:
+        last = launch.stderr.strip().splitlines()[-1]
+        assert launch.returncode == 3 and last.startswith('tsm-launch: error: the run is not clean'), launch.stderr
+        assert result['problems'] and '; '.join(result['problems']) in last
+    assert 'Traceback' not in launch.stderr
+
+
+def test_the_ready_gate_keeps_only_its_peers_tagged_words(tmp_path, monkeypatch):
+    """What a node hears on /tsm/ready is a peer role or nothing: a flood of words grows no
+    table, an untagged or foreign-tagged role announces nobody in a signed run."""
+    rclpy = pytest.importorskip('rclpy')
+    from std_msgs.msg import String
+    from tsm_msgs_py.node_params import Peers
+    from tsm_msgs_py.ready import ReadyGate
+    from tsm_tools.domains import Domain
+    key = trust.new_key()
+    monkeypatch.setenv(trust.KEY_ENV, key)
+    monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'log'))
+    domain = Domain()
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=domain.id)
+    try:
+        node = rclpy.create_node('gate_test', context=ctx)
+        ended = []
+        gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.ESTIMATOR, c.CONTROLLER)),
+                         on_run_end=lambda: ended.append(1))
+        for i in range(20_000):
+            gate._heard(String(data=f'estimator-{i}'))
+        other = trust.tagged_text(bytes.fromhex(trust.new_key()), c.READY, c.PLANT)
+        for word in (c.PLANT, other, c.RUN_FINISHED, f'{c.RUN_FINISHED}:{other.split(":")[1]}'):
+            gate._heard(String(data=word))
+        assert gate.heard == set() and gate.refused == 20_004 and not ended
+        gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)))
+        gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.RUN_FINISHED)))
+        assert gate.heard == {c.PLANT} and ended == [1]
+        assert c.ready_role(trust.tagged_text(bytes.fromhex(key), c.READY, c.ESTIMATOR)) == c.ESTIMATOR
+        assert c.ready_role('estimator-3') is None and c.ready_role(c.RUN_FINISHED) is None
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        domain.release()
+
+
 @pytest.mark.parametrize('mode', ['near-clock', 'clock'])
 def test_a_foreign_clock_neither_takes_the_loop_nor_slows_it(tmp_path, clean, mode):
     """A /clock six periods ahead of every sample (and, ``clock``, a stream from 900 s up

@@ -42,8 +42,8 @@ COMMAND = '/tsm/command'
 CONTROLLER_STATE = '/tsm/controller/state'
 PLANT_STATE = '/tsm/plant/state'
 DIAGNOSTICS = '/diagnostics'
-# rosgraph_msgs/Clock: the sim time up to which the recorder holds every sample topic.
-# In lockstep the plant stays at most RECORDER_LEAD samples ahead of it (backpressure),
+# A sensor_msgs/JointState with no joints, signed like every JointState of the graph:
+# its stamp is the sim time up to which the recorder holds every sample topic. In lockstep the plant stays at most RECORDER_LEAD samples ahead of it (backpressure),
 # so a recorder slowed down by a loaded machine never falls out of the QoS history.
 RECORDER_PROGRESS = '/tsm/recorder/progress'
 RECORDER_LEAD = 300
@@ -138,6 +138,7 @@ SUBSCRIBES = {
 DRIVER_PUBLISHES = (ENCODERS,)
 DRIVER_MAY_PUBLISH = (LOADCELLS,)
 READY = '/tsm/ready'   # std_msgs/String, transient local: a node's role once it is wired
+# (``role``, or ``role:<tag>`` in a signed run: trust.tagged_text)
 RUN_FINISHED = 'plant:finished'   # on READY, by the plant after its last sample: the others exit
 
 # The launcher's status channel. Not a topic: what a node started by tsm-launch tells the
@@ -242,6 +243,16 @@ def contract_name(recorded: str, namespace: str = '/') -> str:
 
 def subscribers_of(topic: str, peers: Sequence[str]) -> int:
     return sum(1 for role in peers if topic in SUBSCRIBES[role])
+
+
+def ready_role(word: str) -> str | None:
+    """The role a /tsm/ready word announces (``plant`` or ``plant:<tag>``), or None.
+
+    For a process that only waits for the graph (tsm-replay, a rig driver): the nodes
+    themselves take a word only with their run's tag.
+    """
+    role = word.split(':', 1)[0]
+    return role if role in ROLES and word != RUN_FINISHED and not word.startswith(RUN_FINISHED + ':') else None
 
 
 def publishers_of(topic: str, peers: Sequence[str]) -> int:

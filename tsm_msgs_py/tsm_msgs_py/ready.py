@@ -20,6 +20,11 @@ class ReadyGate:
 
     Polls on a steady wall-clock timer (a sim-time timer would wait for /clock, which
     only starts once everyone is ready). ``on_all_ready`` runs once every peer announced.
+
+    In a signed run each word carries the run's tag (trust.tagged_text): only a peer of
+    this run can announce itself or end the run. Nothing else heard is kept (a count of
+    refused words), and a node that needs no more words (no ``on_run_end``) stops
+    listening once it has started, so a flood of words costs it nothing.
     """
 
     def __init__(self, node: Node, role: str, peers: Peers,
@@ -28,10 +33,14 @@ class ReadyGate:
         self.node, self.role, self.peers = node, role, peers
         qos = contract.ready_qos()
         self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
-        self.heard: set[str] = set()
-        node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
+        self.heard: set[str] = set()      # peer roles, never more
+        self.refused = 0                  # words that are no peer's announcement of this run
+        self._sub = node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
         self._on_run_end = on_run_end
-        self._finished_word = trust.tagged_text(run_key(), contract.READY, contract.RUN_FINISHED)
+        key = run_key()
+        self._finished_word = trust.tagged_text(key, contract.READY, contract.RUN_FINISHED)
+        self._words = {trust.tagged_text(key, contract.READY, r): r for r in peers.roles}
+        self._own_word = trust.tagged_text(key, contract.READY, role)
         self.announced = False
         self.publishers: dict[str, Any] = {}
         self.subscriptions: dict[str, Any] = {}
@@ -43,11 +52,25 @@ class ReadyGate:
     WAIT_LOG_EVERY = 5.0     # seconds between "waiting for" lines
 
     def _heard(self, msg: String) -> None:
-        self.heard.add(msg.data)
+        word = msg.data
+        role = self._words.get(word)
+        if role is not None:
+            self.heard.add(role)
         # In a signed run only the run's plant can end it (the word carries its tag).
-        if msg.data == self._finished_word and self._on_run_end is not None:
-            self.node.get_logger().info('the plant finished the run: exiting')
-            self._on_run_end()
+        elif word == self._finished_word:
+            if self._on_run_end is not None:
+                self.node.get_logger().info('the plant finished the run: exiting')
+                self._on_run_end()
+        else:
+            self.refused += 1
+            if self.refused == 1:
+                self.node.get_logger().warning(f'refused a word on {contract.READY} that is no peer of '
+                                               "this run's; further ones are counted")
+
+    def _stop_listening(self) -> None:
+        if self._on_run_end is None and self._sub is not None:
+            self.node.destroy_subscription(self._sub)
+            self._sub = None
 
     def run_finished(self) -> None:
         """Tell the graph the run is over (the plant, after its last sample)."""
@@ -56,6 +79,7 @@ class ReadyGate:
     def _tick(self) -> None:
         if self.poll():
             self._timer.cancel()
+            self._stop_listening()
             if self._on_all_ready is not None:
                 self._on_all_ready()
             return
@@ -65,6 +89,7 @@ class ReadyGate:
             self.node.get_logger().info(f'waiting for {self.missing()}')
         if self.announced and self._on_all_ready is None:
             self._timer.cancel()
+            self._stop_listening()
 
     def missing(self) -> str:
         """Whom this node still waits for, in words."""
@@ -97,7 +122,7 @@ class ReadyGate:
     def poll(self) -> bool:
         """Announce when wired; True once every peer has announced too."""
         if not self.announced and self.wired():
-            self._pub.publish(String(data=self.role))
+            self._pub.publish(String(data=self._own_word))
             self.announced = True
         return self.announced and self.heard >= set(self.peers.roles)
 

@@ -55,7 +55,7 @@ class PlantNode(TsmNode):
         self.recorder_ns: int | None = -1 if c.RECORDER in peers.roles else None
         self.held = False
         self.progress_sub = self.create_subscription(
-            c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), self.on_recorder_progress, qos)
+            JointState, c.endpoint(c.RECORDER_PROGRESS), self.on_recorder_progress, qos, raw=True)
         self.gate = ReadyGate(self, c.PLANT, peers, on_all_ready=self.start)
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.COMMAND] = self.sub
@@ -75,6 +75,7 @@ class PlantNode(TsmNode):
             (c.PLANT_STATE, c.PLANT_STATE_NAMES, {'position': True}))}
         self.events = EventLog(self, self.pubs[c.DIAGNOSTICS])
         self.guard = InputGuard(self, 'command', c.COMMAND, self.events, key)
+        self.progress_guard = InputGuard(self, 'recorder progress', c.RECORDER_PROGRESS, self.events, key)
         self.published_ns = -1     # stamp of the newest sample published
         self.diagnostics = StatusUpdater(self, self.events, lambda: max(self.published_ns, 0))
         self.diagnostics.add('loop', self.loop_status)
@@ -166,9 +167,12 @@ class PlantNode(TsmNode):
         ns = c.sample_ns(self.plant.step_index, self.params.period)
         return ns - self.recorder_ns > c.RECORDER_LEAD * self.period_ns
 
-    def on_recorder_progress(self, msg) -> None:
-        # Unsigned (a Clock has no header): no recorder holds a sample not yet published.
-        self.recorder_ns = max(self.recorder_ns or -1, min(c.stamp_to_ns(msg.clock), self.published_ns))
+    def on_recorder_progress(self, raw: bytes) -> None:
+        # Signed like the loop's messages; and no recorder holds a sample not yet published.
+        got = self.progress_guard.read(raw, (), (), report_ns=max(self.published_ns, 0))
+        if got is None:
+            return
+        self.recorder_ns = max(self.recorder_ns or -1, min(got[0], self.published_ns))
         if self.held and not self.too_far_ahead():
             self.held = False
             self.publish_sample()

@@ -47,7 +47,14 @@ class BagReport:
     saturations: int                 # commands the plant clipped to its u_max
     late_commands: int | None
     saturated_controller: int | None = None   # commands the control law clipped (None: not recorded)
-    complete: bool | None = None     # the run ended as planned (None: the bag does not say)
+    # The run ended as planned and every planned sample of every topic is in the bag
+    # (None: the bag does not say); ``problems`` says what is not, one line each.
+    complete: bool | None = None
+    problems: list[str] = field(default_factory=list)
+    missing: dict[str, int] = field(default_factory=dict)   # sample topic -> planned samples not in the bag
+    left_out: int = 0                # encoder samples not in the MSE (no reference or truth at their stamp)
+    faults: int | None = None        # the plant's command time-outs (zero torque; None: not recorded)
+    setup_digest: str = '?'          # the run's parameters but the seed: which bags are trials of one setup
     estimators: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
@@ -70,11 +77,20 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         ctl = read_series(bag, [c.CONTROLLER_STATE], scanned=scanned)[c.CONTROLLER_STATE]
         if 'saturated' in ctl.names:
             clipped = int(np.count_nonzero(ctl.column('position', 'saturated')))
+    faults = None
     if scanned.count(c.PLANT_STATE):
         state = read_series(bag, [c.PLANT_STATE], scanned=scanned)[c.PLANT_STATE]
         saturations = int(state.column('position', 'saturations')[-1])
+        faults = int(state.column('position', 'faults')[-1])
         if meta.get('mode') == 'realtime':
             late = int(state.column('position', 'late_commands')[-1])
+    period_ns = int(round(period * 1e9))
+    missing = missing_samples(scanned, meta, period_ns)
+    encoder_samples = int(np.unique(np.concatenate([p.log_time for p in scanned.topic_parts(c.ENCODERS)]
+                                                   or [np.zeros(0, np.int64)])).size)
+    left_out = max(0, encoder_samples - int(data['t'].size))
+    said = _complete(meta, int(data['t'].size), period)
+    problems = run_problems(said, missing, left_out, faults, meta.get('mode'))
     report = BagReport(
         bag=str(bag), scenario=meta.get('scenario', '?'), controller=meta.get('controller', '?'),
         estimator=meta.get('estimator', '?'), seed=_seed(meta.get('seed')), mode=meta.get('mode', '?'),
@@ -84,12 +100,83 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         max_abs_error=float(np.max(np.abs(err_enc))),
         rms_torque=float(np.sqrt(np.mean(cmd.column('effort', 'actuator') ** 2))),
         saturations=saturations, late_commands=late, saturated_controller=clipped,
-        complete=_complete(meta, int(data['t'].size), period))
+        complete=None if said is None and not problems else not problems, problems=problems, missing=missing,
+        left_out=left_out, faults=faults, setup_digest=setup_digest(meta))
     if estimators:
         if period <= 0:
             raise BagError(f'{bag}: too few samples to re-estimate')
         report.estimators = compare_estimators(bag, estimators, period=period, scanned=scanned)
     return report
+
+
+def planned_samples(meta: dict[str, str], period_ns: int) -> int | None:
+    """The samples the run was to have (its duration over the period), or None if the bag
+    does not say."""
+    try:
+        duration = float(meta['duration_s'])
+    except (KeyError, ValueError):
+        return None
+    return int(round(duration * 1e9 / period_ns)) if period_ns > 0 and math.isfinite(duration) else None
+
+
+def run_topics(meta: dict[str, str]) -> tuple[str, ...]:
+    """The sample topics the run's publishers send every sample on (a rig's loadcells are
+    optional; /clock is lockstep's only)."""
+    from tsm_msgs_py import contract as c
+    external = meta.get('plant') == 'external'
+    roles = tuple(r for r in c.ROLES if not external or r != c.PLANT)
+    topics = [t for t in c.SAMPLE_TOPICS if c.publishers_of(t, roles) or (external and t in c.DRIVER_PUBLISHES)]
+    if meta.get('mode') != 'lockstep':
+        topics = [t for t in topics if t != c.CLOCK]
+    return tuple(topics)
+
+
+def missing_samples(scanned, meta: dict[str, str], period_ns: int) -> dict[str, int]:
+    """Per sample topic of the run, how many of its planned sample stamps (k·T, k < n) the
+    bag lacks; {} when the bag does not say what was planned."""
+    n = planned_samples(meta, period_ns)
+    if n is None or not meta.get('mode'):
+        return {}
+    out = {}
+    for topic in run_topics(meta):
+        stamps = [p.log_time for p in scanned.topic_parts(topic)]
+        t = np.unique(np.concatenate(stamps)) if stamps else np.zeros(0, np.int64)
+        present = int(np.count_nonzero((t >= 0) & (t < n * period_ns) & (t % period_ns == 0)))
+        if present < n:
+            out[topic] = n - present
+    return out
+
+
+def run_problems(complete: bool | None, missing: dict[str, int], left_out: int, faults: int | None,
+                 mode: str | None) -> list[str]:
+    """What makes a run not clean, one line each: it did not end as planned, samples are
+    missing on a topic, the MSE leaves samples out, the plant timed out on commands."""
+    problems = []
+    if complete is False:
+        problems.append('the run did not end as planned (interrupted)')
+    problems += [f'{topic}: {n} planned samples not in the bag' for topic, n in missing.items()]
+    if left_out:
+        problems.append(f'{left_out} encoder samples have no reference or truth at their stamp and are not '
+                        'in the MSE (the controller answered no estimate there)')
+    if faults and mode == 'lockstep':
+        problems.append(f'{faults} command time-outs (zero torque for those steps)')
+    return problems
+
+
+def setup_digest(meta: dict[str, str]) -> str:
+    """A digest of the run's parameters without the plant's seed: bags with one digest are
+    trials of one setup ('?' when the bag does not hold its parameters)."""
+    import hashlib
+    try:
+        params = json.loads(meta['parameters'])
+    except (KeyError, ValueError, RecursionError):
+        return '?'
+    if not isinstance(params, dict):
+        return '?'
+    plant = params.get('tsm_plant')
+    if isinstance(plant, dict):
+        params = {**params, 'tsm_plant': {k: v for k, v in plant.items() if k != 'seed'}}
+    return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _complete(meta: dict[str, str], samples: int, period: float) -> bool | None:
@@ -147,14 +234,25 @@ def compare_estimators(bag: Path, kinds: Sequence[str], *, period: float, scanne
     return out
 
 
+def setups(reports: Sequence[BagReport]) -> dict[tuple[str, str, str], list[BagReport]]:
+    """Bags grouped by scenario, controller and parameters but the seed: the trials of one
+    setup (bags of another controller or gains are never pooled with them)."""
+    by: dict[tuple[str, str, str], list[BagReport]] = {}
+    for r in reports:
+        by.setdefault((r.scenario, r.controller, r.setup_digest), []).append(r)
+    return by
+
+
 def group_table(reports: Sequence[BagReport]) -> list[str]:
-    """The Table I analogue: one row per bag, a mean ± spread row per scenario, the paper beside."""
+    """The Table I analogue: one row per bag, a mean ± spread row per setup (scenario,
+    controller, parameters but the seed), the paper beside."""
     lines = [f"{'scenario':24s} {'seed':>4s} {'MSE encoder':>12s} {'MSE truth':>11s} {'max |e|':>9s} "
              f"{'RMS u':>8s} {'sat':>4s} {'clip':>4s} {'late':>5s}   {'paper (trial = seed)':>20s}"]
-    by: dict[str, list[BagReport]] = {}
-    for r in reports:
-        by.setdefault(r.scenario, []).append(r)
-    for scen, rows in by.items():
+    groups = setups(reports)
+    per_scenario: dict[str, int] = {}
+    for scen, _, _ in groups:
+        per_scenario[scen] = per_scenario.get(scen, 0) + 1
+    for (scen, controller, digest), rows in groups.items():
         paper = PAPER_TRIALS.get(scen, ())
         for r in sorted(rows, key=lambda r: (-1 if r.seed is None else r.seed, r.bag)):
             trial = -1 if r.seed is None else r.seed
@@ -167,8 +265,9 @@ def group_table(reports: Sequence[BagReport]) -> list[str]:
         vals = np.array([r.mse_encoder for r in rows])
         spread = float(np.std(vals, ddof=1)) if vals.size > 1 else 0.0
         pmean = f'{np.mean(paper):.4e} ± {np.std(paper, ddof=1) if len(paper) > 1 else 0:.1e}' if paper else ''
+        which = f'   ({controller}, parameters {digest[:8]})' if per_scenario[scen] > 1 else ''
         lines.append(f"{scen + ' mean':24s} {len(rows):>4d} {vals.mean():12.4e} ± {spread:.1e}"
-                     f"{'':>32s}{pmean:>23s}")
+                     f"{'':>32s}{pmean:>23s}{which}")
     return lines
 
 
@@ -222,11 +321,10 @@ def parse_limits(raw: Any, source: str) -> dict[str, dict[str, Any]]:
 def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:
     """Every limit a bag breaks, one line each (empty when all hold)."""
     broken = []
-    means = {scen: float(np.mean([r.mse_encoder for r in reports if r.scenario == scen]))
-             for scen in {r.scenario for r in reports}}
+    groups = setups(reports)
     for r in reports:
-        if r.complete is False:       # a limit says nothing about a run that did not finish
-            broken.append(f'{r.bag}: an interrupted run ({r.samples} samples): no limit can be checked on it')
+        if r.complete is False:       # a limit says nothing about a run that is not all there
+            broken.append(f'{r.bag}: not complete ({r.problems[0]}): no limit can be checked on it')
             continue
         rule = limits.get(r.scenario)
         if not isinstance(rule, dict):
@@ -237,11 +335,15 @@ def check_limits(reports: Sequence[BagReport], limits: dict) -> list[str]:
         worse = rule.get('worse_than')
         if isinstance(worse, dict):
             other, factor = worse.get('scenario'), float(worse.get('factor', 1.0))
-            if other not in means:
+            of_other = [rows for key, rows in groups.items() if key[0] == other]
+            if not of_other:
                 broken.append(f'{r.bag}: {r.scenario} worse_than needs a bag of scenario {other}')
-            elif not r.mse_encoder >= factor * means[other]:
+            elif len(of_other) > 1:
+                broken.append(f'{r.bag}: {r.scenario} worse_than: the bags of {other} are of {len(of_other)} '
+                              'setups (controller or parameters differ); check them apart')
+            elif not r.mse_encoder >= factor * (mean := float(np.mean([b.mse_encoder for b in of_other[0]]))):
                 broken.append(f'{r.bag}: {r.scenario} mse_encoder {r.mse_encoder:.4e} < {factor:g} x '
-                              f'{other} mean {means[other]:.4e}')
+                              f'{other} mean {mean:.4e}')
     return broken
 
 

@@ -105,9 +105,8 @@ def main(argv: list[str] | None = None) -> int:
             if math.isnan(r.mse_truth):
                 print(f'{PROG}: {r.bag}: no /tsm/truth in the bag (a rig run): the MSE is the encoder\'s only',
                       file=sys.stderr)
-            if r.complete is False:
-                print(f'{PROG}: {r.bag}: an interrupted run ({r.samples} samples, {r.duration_s:g} s recorded): '
-                      'its figures cover only that part', file=sys.stderr)
+            for line in r.problems:
+                print(f'{PROG}: {r.bag}: not complete: {line}', file=sys.stderr)
         if args.json:
             for r in reports:
                 print(json.dumps(r.as_dict()))

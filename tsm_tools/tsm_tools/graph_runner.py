@@ -17,15 +17,14 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.contract import PARENT_ENV
-from tsm_tools.analysis import mse
-from tsm_tools.bag import tracking
+from tsm_tools.analysis import analyze_bag
 from tsm_tools.cli import CliError
 from tsm_tools.domains import Domain
 from tsm_tools.run_config import LOOP_ROLES, RunConfig, check_bag_path
@@ -40,6 +39,9 @@ START_ORDER = (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT)
 NICE = {c.RECORDER: 10}
 # An external driver that sends nothing new for this long has stopped [s].
 EXTERNAL_STALL = 10.0
+# A simulated run whose plant and recorder both report nothing new for this long (and for
+# 5 command time-outs, if the plant's is longer) has stalled: it is stopped, naming them [s].
+STALL = 30.0
 
 
 @dataclass
@@ -72,13 +74,14 @@ class RunResult:
     mse_truth: float
     samples: int
     plant_report: str
+    problems: list[str] = field(default_factory=list)   # what makes the run not clean (tsm-analyze's)
 
     def summary(self) -> dict:
         return {'bag': str(self.bag), 'scenario': self.scenario, 'seed': self.seed, 'mode': self.mode,
                 'duration_s': self.duration_s, 'samples': self.samples, 'wall_s': self.wall_s,
                 'real_time_factor': self.duration_s / self.wall_s if self.wall_s else None,
                 'mse_encoder': self.mse_encoder, 'mse_truth': self.mse_truth,
-                'plant_report': self.plant_report}
+                'plant_report': self.plant_report, 'problems': self.problems}
 
 
 class RunFailed(Exception):
@@ -219,7 +222,7 @@ STOP = _Stop()
 def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
               domain_id: int | None = None, progress: bool = True, start_timeout: float = 60.0,
               grace: float = 3.0, signed: bool = True, namespace: str = '/',
-              external: bool = False) -> RunResult:
+              external: bool = False, stall: float = STALL) -> RunResult:
     """Run the node graph once; raises :class:`RunFailed` naming the node that failed.
     ``external``: no simulated plant; estimator, controller and recorder run against a
     plant or rig driver started elsewhere (realtime), and the run ends when the recorder
@@ -256,7 +259,9 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         if external:
             failed, stalled = _watch_external(graph, bar, duration, start_timeout, grace, t_start, namespace)
         else:
-            failed = _watch_simulated(graph, bar, bag, scenario.plant.period, start_timeout, grace, t_start)
+            timeout = float(config.sections()['tsm_plant'].get('command_timeout', 1.0))
+            failed, stalled = _watch_simulated(graph, bar, bag, scenario.plant.period, start_timeout, grace,
+                                               t_start, stall=max(stall, 5 * timeout), timeout_s=timeout)
         if failed is None and not stalled:
             bar.update(duration, time.monotonic() - t_start)     # the last sample is in: 100 %
     except KeyboardInterrupt:
@@ -296,20 +301,23 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     shutil.rmtree(work, ignore_errors=True)
     if interrupted:
         raise Interrupted(f'interrupted at t = {reached:.2f} s: nodes stopped, {bag_state(bag)}')
-    data = tracking(bag)
+    report = analyze_bag(bag)
     return RunResult(bag=bag, scenario=scenario.name, seed=None if external else scenario.plant.seed, mode=mode,
-                     duration_s=duration, wall_s=wall, mse_encoder=mse(data['y_enc'], data['y_r']),
-                     mse_truth=mse(data['y'], data['y_r']), samples=int(data['t'].size),
-                     plant_report=graph.report)
+                     duration_s=duration, wall_s=wall, mse_encoder=report.mse_encoder,
+                     mse_truth=report.mse_truth, samples=report.samples,
+                     plant_report=graph.report, problems=report.problems)
 
 
 def _watch_simulated(graph: 'Graph', bar, bag: Path, period: float, start_timeout: float, grace: float,
-                     t_start: float) -> 'NodeProcess | None':
+                     t_start: float, stall: float = STALL, timeout_s: float = 1.0
+                     ) -> 'tuple[NodeProcess | None, str]':
     """Watch a run with the simulated plant until it and the recorder are done: the node
-    that failed, if one did."""
+    that failed, if one did, or why the run stalled ('' if it did not): a run that makes no
+    progress for ``stall`` s is stopped."""
     failed: NodeProcess | None = None
     plant, recorder = graph.nodes[c.PLANT], graph.nodes[c.RECORDER]
     died_at = None
+    seen, seen_at = (graph.progress[0], graph.recorded_ns), time.monotonic()
     while True:
         bad = graph.dead()
         if bad is not None and failed is None:
@@ -318,11 +326,11 @@ def _watch_simulated(graph: 'Graph', bar, bag: Path, period: float, start_timeou
             failed, died_at = bad, time.monotonic()
         if failed is not None:
             if time.monotonic() - died_at >= grace or plant.proc.poll() is not None:
-                return failed
+                return failed, ''
             time.sleep(0.05)
             continue
         if plant.proc.poll() == 0 and recorder.proc.poll() == 0:
-            return failed
+            return failed, ''
         if plant.proc.poll() == 0 and recorder.proc.poll() is None:
             # The plant is done; the recorder finalizes once it holds every sample. Wait
             # as long as it is still writing (a loaded machine), and 10 s past that.
@@ -361,6 +369,18 @@ def _watch_simulated(graph: 'Graph', bar, bag: Path, period: float, start_timeou
         if k == 0 and time.monotonic() - t_start > start_timeout:
             raise RunFailed(f'the graph did not start within {start_timeout:g} s '
                             f'(nodes never all ready)\n{plant.tail()}')
+        now = time.monotonic()
+        if (k, graph.recorded_ns) != seen:
+            seen, seen_at = (k, graph.recorded_ns), now
+        elif k and now - seen_at > stall:
+            held = graph.recorded_ns / 1e9 if graph.recorded_ns >= 0 else None
+            waits = ('tsm_recorder (the plant waits for it to catch up)'
+                     if held is None or k * period - held > (c.RECORDER_LEAD - 20) * period
+                     else 'tsm_plant (no new sample)' if timeout_s > 0 else
+                     'tsm_estimator or tsm_controller (the plant waits for a command, command_timeout 0)')
+            return None, (f'the run made no progress for {stall:g} s: stalled: {waits}; the plant at '
+                          f't = {k * period:.2f} s, the recorder holding every sample up to '
+                          f'{"none" if held is None else f"t = {held:.2f} s"}')
         bar.update(k * period, wall)
         time.sleep(0.05)
 

@@ -20,12 +20,17 @@ from tsm_msgs_py.params import ParameterError
 from tsm_tools.bag import BagError
 from tsm_tools.cli import MAX_WAIT, CliError, check_range, fail
 from tsm_tools.domains import DOMAIN_ID_MAX
-from tsm_tools.graph_runner import STOP, Interrupted, RunFailed, RunResult, run_graph
+from tsm_tools.graph_runner import STALL, STOP, Interrupted, RunFailed, RunResult, run_graph
 from tsm_tools.run_config import (
     LOOP_ROLES, SEED_MAX, check_bag_path, check_duration, check_mode, check_seed, default_bag)
 from tsm_tools.scenarios import Scenario, ScenarioError, available, load
 
 PROG = 'tsm-launch'
+DEGRADED = 3     # exit code: the run finished, but not clean (RunResult.problems)
+
+
+class RunDegraded(Exception):
+    """A lockstep run that finished with samples missing or steps without control."""
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -58,6 +63,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument('--grace', type=float, default=3.0,
                    help='seconds the graph keeps running after a node dies, so the bag records '
                         'how the others reacted (default 3)')
+    p.add_argument('--stall-timeout', type=float, default=STALL,
+                   help='seconds without a new sample from the plant or the recorder after which a run '
+                        f'is stopped, naming what stalled (default {STALL:g}; at least 5 command time-outs)')
     return p
 
 
@@ -90,6 +98,7 @@ def check_arguments(args: argparse.Namespace) -> tuple[float, list[tuple[Scenari
         raise CliError(f'--namespace: {exc}') from None
     check_range('--start-timeout', args.start_timeout, 0.0, MAX_WAIT, low_open=True)
     check_range('--grace', args.grace, 0.0, MAX_WAIT)
+    check_range('--stall-timeout', args.stall_timeout, 0.0, MAX_WAIT, low_open=True)
     try:
         trust.load_key()
     except trust.RunKeyError as exc:
@@ -135,14 +144,22 @@ def main(argv: list[str] | None = None) -> int:
             result = run_graph(scenario, duration=duration, mode=args.mode, bag=bag,
                                domain_id=args.domain_id, progress=not args.no_progress,
                                grace=args.grace, signed=not args.unsigned, namespace=args.namespace,
-                               start_timeout=args.start_timeout,
+                               start_timeout=args.start_timeout, stall=args.stall_timeout,
                                external=args.plant == 'external')
             print_result(result, scenario, as_json=args.json)
+            if result.problems and args.mode == 'lockstep':
+                # A lockstep run is deterministic: anything missing or any step without
+                # control means its numbers are not the run's. Later trials are not run.
+                raise RunDegraded(f'the run is not clean ({result.bag}): {"; ".join(result.problems)}')
+            for line in result.problems:
+                print(f'{PROG}: {result.bag}: not complete: {line}', file=sys.stderr)
         return 0
     except (CliError, ScenarioError, ParameterError, BagError) as exc:
         fail(PROG, str(exc))
     except RunFailed as exc:
         fail(PROG, str(exc), 1)
+    except RunDegraded as exc:
+        fail(PROG, str(exc), DEGRADED)
     except Interrupted as exc:
         fail(PROG, str(exc), 128 + (received[0] if received else signal.SIGINT))
     except KeyboardInterrupt:

@@ -17,9 +17,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
-from tsm_msgs_py.cdr import stamp_ns
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, stamp_ns
 from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
-from tsm_msgs_py.guard import run_key
+from tsm_msgs_py.guard import run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, declare_string_list, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
 from tsm_msgs_py.ready import ReadyGate
@@ -80,6 +80,8 @@ class RecorderParams(ParamGroup):
     expect_clock: bool = spec(True, doc='count /clock among the sample topics (lockstep runs)')
     final_stamp_ns: int = spec(0, low=0, high=2**62, doc='finalize once every sample topic holds a message '
                                'stamped with this sim time [ns] (0: not used)')
+    planned_samples: int = spec(0, low=0, high=2**40, doc='samples the run is to have, 0 to final_stamp_ns: at the '
+                                'end each awaited topic is checked to hold every one (0: not checked)')
 
 
 class RecorderNode(TsmNode):
@@ -128,9 +130,12 @@ class RecorderNode(TsmNode):
         self.expected_topics = final or self.expected_topics
         self.gate = ReadyGate(self, c.RECORDER, peers)
         self.clocks: ClockMatch | None = None
+        self.ordered: dict[str, int] = {}     # sample topic -> messages on the sample grid, each newer
+        self.last_plant_state: bytes | None = None
         qos = c.qos_profile()
         qos_offered = rosbag2_qos(c.QOS_DEPTH)     # every contract publisher offers the one profile
-        self.progress_pub = self.create_publisher(c.message_class(c.CLOCK_TYPE), c.endpoint(c.RECORDER_PROGRESS), qos)
+        self.progress_pub = self.create_publisher(c.message_class(c.JOINT_STATE), c.endpoint(c.RECORDER_PROGRESS), qos)
+        self.write_progress = Signer(self.key).writer(c.RECORDER_PROGRESS, ())
         self.gate.publishers[c.RECORDER_PROGRESS] = self.progress_pub
         diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
         self.gate.publishers[c.DIAGNOSTICS] = diag
@@ -170,7 +175,9 @@ class RecorderNode(TsmNode):
         signed = self.key is not None and topic in {t.name for t in c.TOPICS if t.type == c.JOINT_STATE}
         verify = trust.Tag(self.key, topic).verify if signed else None
         timed = topic in c.SAMPLE_TOPICS     # /clock too, in realtime runs where it is not expected
-        clocks = self.clocks
+        clocks, ordered = self.clocks, self.ordered
+        planned = self.params.planned_samples
+        period = final // (planned - 1) if final and planned > 1 else 0
 
         def on_message(raw: bytes) -> None:
             if self.closed:
@@ -194,16 +201,20 @@ class RecorderNode(TsmNode):
             write(conn, stamp, raw)
             counts[topic] += 1
             self.last_message = time.monotonic()
+            if topic == c.PLANT_STATE:
+                self.last_plant_state = raw
             if not sample_topic:
                 return
             latest = self.latest
             if stamp > latest.get(topic, -1):
                 latest[topic] = stamp
+                if not period or stamp % period == 0:
+                    ordered[topic] = ordered.get(topic, 0) + 1
                 if len(latest) == len(self.expected_topics):
                     self.held_ns = done = min(latest.values())
                     if done - self.progress_ns >= 50 * 10_000_000 or (final and done == final):
                         self.progress_ns = done
-                        self.progress_pub.publish(c.clock(done))
+                        self.progress_pub.publish(self.write_progress(done))
                         self.status.send('recorded', stamp_ns=done)
             if final and stamp == final:
                 # Each topic arrives in order: its final sample means it holds them all.
@@ -233,12 +244,31 @@ class RecorderNode(TsmNode):
 
         return on_clock
 
+    def problems(self) -> list[str]:
+        """What the recording says is not clean, one line each: planned samples missing on
+        an awaited topic (lost under a flood, or never sent), the plant's command time-outs."""
+        out = []
+        planned = self.params.planned_samples
+        if planned:
+            out += [f'{t}: {planned - self.ordered.get(t, 0)} planned samples not in the bag'
+                    for t in self.expected_topics if self.ordered.get(t, 0) < planned]
+        if self.last_plant_state is not None:
+            try:
+                faults = decode_joint_state(self.last_plant_state).position[c.PLANT_STATE_NAMES.index('faults')]
+            except (CdrError, IndexError):
+                faults = 0
+            if faults and self.params.expect_clock:     # lockstep: a time-out is a step without control
+                out.append(f'{int(faults)} command time-outs (zero torque for those steps)')
+        return out
+
     def close(self) -> None:
         if not self.closed:
             self.closed = True
             # Whether the run ended as planned: an interrupted one keeps its planned
             # duration in duration_s, and says here what it holds (tsm-analyze flags it).
+            # run_complete: the run ended as planned; problems: what is not clean in it.
             self.writer.set_custom_data('run_complete', 'true' if self.complete else 'false')
+            self.writer.set_custom_data('problems', json.dumps(self.problems()))
             held = self.held_ns
             self.writer.set_custom_data('recorded_until_s', repr(held / 1e9) if held >= 0 else '')
             self.writer.close()

@@ -99,7 +99,7 @@ def replay(messages, types, args) -> int:
             if args.clock else None
         heard: set[str] = set()
         ready_qos = c.ready_qos()
-        node.create_subscription(String, c.resolved(c.READY, ns), lambda m: heard.add(m.data), ready_qos)
+        node.create_subscription(String, c.resolved(c.READY, ns), lambda m: heard.add(c.ready_role(m.data)), ready_qos)
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         deadline = time.monotonic() + args.start_timeout

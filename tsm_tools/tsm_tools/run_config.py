@@ -107,6 +107,7 @@ class RunConfig:
             'tsm_estimator': merge(own.get('tsm_estimator', {}), {'peers': peers, 'use_sim_time': lockstep}),
             'tsm_controller': merge(own.get('tsm_controller', {}), {'peers': peers, 'use_sim_time': lockstep}),
             'tsm_recorder': {'bag': str(self.bag), 'final_stamp_ns': c.sample_ns(samples - 1, s.plant.period),
+                             'planned_samples': samples,
                              'peers': peers, 'expect_clock': lockstep},
         }
         if self.external:     # what a driver and the loop publish; a driver's loadcells are optional
