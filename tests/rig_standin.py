@@ -53,13 +53,16 @@ def main() -> int:
             ns, ((u,),) = got
             hold.take(ns, u)
 
-    node.create_subscription(JointState, c.endpoint(c.COMMAND), on_command, qos, raw=True)
+    cmd_sub = node.create_subscription(JointState, c.endpoint(c.COMMAND), on_command, qos, raw=True)
     heard: set[str] = set()
     node.create_subscription(String, c.endpoint(c.READY), lambda m: heard.add(c.ready_role(m.data)), c.ready_qos())
     encode = Signer(key).joint_state
 
     deadline = time.monotonic() + 120
-    while not heard >= {c.ESTIMATOR, c.CONTROLLER, c.RECORDER}:
+    # The README's handshake: the loop's three announcements, then every reader of the
+    # encoders (estimator, controller, recorder) matched and the controller's commands seen.
+    while not (heard >= {c.ESTIMATOR, c.CONTROLLER, c.RECORDER} and enc_pub.get_subscription_count() >= 3
+               and cmd_sub.get_publisher_count() >= 1):
         if time.monotonic() > deadline:
             print('rig: the loop never announced itself', file=sys.stderr)
             return 1

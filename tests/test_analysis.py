@@ -180,3 +180,39 @@ def test_the_seed_is_an_integer_in_json_as_in_tsm_sim():
     import json
     out = tsm('tsm-analyze', str(REF / 'experiment-s1'), '--json')
     assert json.loads(out.stdout)['seed'] == 1
+
+
+def _setup_copy(tmp_path: Path, name: str, seed: int, *, change: dict | None = None) -> Path:
+    """A copy of the reference bag ``experiment-s1`` whose metadata says another seed and,
+    with ``change``, other node parameters (another setup)."""
+    bag = tmp_path / name
+    shutil.copytree(REF / 'experiment-s1', bag)
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    custom = meta['rosbag2_bagfile_information']['custom_data']
+    params = json.loads(custom['parameters'])
+    params['tsm_plant']['seed'] = seed
+    for node, values in (change or {}).items():
+        params.setdefault(node, {}).update(values)
+    custom['parameters'], custom['seed'] = json.dumps(params, sort_keys=True), str(seed)
+    if change and 'tsm_controller' in change and 'kind' in change['tsm_controller']:
+        custom['controller'] = change['tsm_controller']['kind']
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump(meta))
+    return bag
+
+
+def test_bags_of_other_controllers_or_gains_are_never_pooled(tmp_path):
+    from tsm_tools.analysis import check_limits, group_table, setups
+    trials = [analyze_bag(_setup_copy(tmp_path, f's{k}', k)) for k in (1, 2)]
+    assert trials[0].setup_digest == trials[1].setup_digest != '?'       # the seed is not the setup
+    other = analyze_bag(_setup_copy(tmp_path, 'pd', 3, change={'tsm_controller': {'kind': 'pid'}}))
+    gains = analyze_bag(_setup_copy(tmp_path, 'gain', 4, change={'tsm_controller': {'pid.kp': 9.0}}))
+    reports = trials + [other, gains]
+    assert [len(rows) for rows in setups(reports).values()] == [2, 1, 1]
+    means = [line for line in group_table(reports) if line.startswith('experiment mean')]
+    assert len(means) == 3 and means[0].split()[2] == '2'
+    assert '(pid, parameters ' in means[1] and f'parameters {gains.setup_digest[:8]})' in means[2]
+    assert '(adaptive_backstepping' not in group_table(trials)[-1]     # one setup: no name
+    broken = check_limits([*reports, analyze_bag(REF / 'no-compensation-s1')],
+                          {'no-compensation': {'worse_than': {'scenario': 'experiment', 'factor': 1.0}}})
+    assert broken == [f'{REF / "no-compensation-s1"}: no-compensation worse_than: the bags of experiment are of '
+                      '3 setups (controller or parameters differ); check them apart']

@@ -88,7 +88,7 @@ def test_an_interrupted_run_says_so(tmp_path):
     assert report.complete is False and report.samples < 60000
     r = subprocess.run([BIN / 'tsm-analyze', path, '--json'], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and json.loads(r.stdout)['complete'] is False
-    assert f'{path}: an interrupted run ({report.samples} samples' in r.stderr
+    assert f'{path}: not complete: an interrupted run ({report.samples} samples' in r.stderr
     limits = Path(__file__).resolve().parents[1] / 'tsm_tools' / 'tsm_tools' / 'limits' / 'paper.yaml'
     r = subprocess.run([BIN / 'tsm-analyze', path, '--check', limits], capture_output=True, text=True, timeout=120)
     assert r.returncode == 1 and 'no limit can be checked on it' in r.stderr

@@ -58,6 +58,9 @@ def test_killed_estimator_trips_the_watchdog_within_n_plus_one_periods(tmp_path)
     first = int(cmd.stamps[after][0])
     assert first - last_estimate <= (n + 1) * 10_000_000
     assert np.all(cmd.effort[after, 0] == 0.0)
+    # What the killed node left in /dev/shm is gone with the run.
+    from tsm_tools import shm
+    assert shm.clean(min_age=0.0) == []
     events = diagnostics(bag)
     trips = [e for e in events if e[1] == 'tsm_controller' and 'watchdog tripped' in e[3]]
     assert len(trips) == 1 and trips[0][2] == 2 and trips[0][0] == first

@@ -489,7 +489,7 @@ def test_more_spec_errors_name_the_key(text, match):
 def test_spec_that_is_not_text_or_not_a_file(tmp_path):
     from tsm_tools.sweep_spec import read
     (tmp_path / 'bin.yaml').write_bytes(b'\xff\xfe\x00scenario')
-    with pytest.raises(SpecError, match=r'bin\.yaml: not a text \(UTF-8\) file'):
+    with pytest.raises(SpecError, match=r'bin\.yaml: not UTF-8 text \(byte 0\)'):
         read(tmp_path / 'bin.yaml')
     with pytest.raises(SpecError, match='a directory, not a spec file'):
         read(tmp_path)

@@ -85,12 +85,15 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         if meta.get('mode') == 'realtime':
             late = int(state.column('position', 'late_commands')[-1])
     period_ns = int(round(period * 1e9))
-    missing = missing_samples(scanned, meta, period_ns)
-    encoder_samples = int(np.unique(np.concatenate([p.log_time for p in scanned.topic_parts(c.ENCODERS)]
-                                                   or [np.zeros(0, np.int64)])).size)
-    left_out = max(0, encoder_samples - int(data['t'].size))
+    encoder_stamps = np.unique(np.concatenate([p.log_time for p in scanned.topic_parts(c.ENCODERS)]
+                                              or [np.zeros(0, np.int64)]))
     said = _complete(meta, int(data['t'].size), period)
-    problems = run_problems(said, missing, left_out, faults, meta.get('mode'))
+    # An interrupted run is judged up to the plant's last sample: a gap before it is still a gap.
+    until = int(encoder_stamps[-1]) + period_ns if said is False and encoder_stamps.size else None
+    missing = missing_samples(scanned, meta, period_ns, until_ns=until)
+    left_out = max(0, int(encoder_stamps.size) - int(data['t'].size))
+    problems = run_problems(said, missing, left_out, faults, meta.get('mode'),
+                            recorded=(int(data['t'].size), round(data['t'].size * period, 9)))
     report = BagReport(
         bag=str(bag), scenario=meta.get('scenario', '?'), controller=meta.get('controller', '?'),
         estimator=meta.get('estimator', '?'), seed=_seed(meta.get('seed')), mode=meta.get('mode', '?'),
@@ -131,12 +134,15 @@ def run_topics(meta: dict[str, str]) -> tuple[str, ...]:
     return tuple(topics)
 
 
-def missing_samples(scanned, meta: dict[str, str], period_ns: int) -> dict[str, int]:
-    """Per sample topic of the run, how many of its planned sample stamps (k·T, k < n) the
-    bag lacks; {} when the bag does not say what was planned."""
+def missing_samples(scanned, meta: dict[str, str], period_ns: int, *, until_ns: int | None = None
+                    ) -> dict[str, int]:
+    """Per sample topic of the run, how many of its planned sample stamps (k·T, k < n, and
+    before ``until_ns`` if given) the bag lacks; {} when the bag does not say what was planned."""
     n = planned_samples(meta, period_ns)
     if n is None or not meta.get('mode'):
         return {}
+    if until_ns is not None:
+        n = min(n, -(-until_ns // period_ns))
     out = {}
     for topic in run_topics(meta):
         stamps = [p.log_time for p in scanned.topic_parts(topic)]
@@ -148,12 +154,14 @@ def missing_samples(scanned, meta: dict[str, str], period_ns: int) -> dict[str, 
 
 
 def run_problems(complete: bool | None, missing: dict[str, int], left_out: int, faults: int | None,
-                 mode: str | None) -> list[str]:
-    """What makes a run not clean, one line each: it did not end as planned, samples are
-    missing on a topic, the MSE leaves samples out, the plant timed out on commands."""
+                 mode: str | None, recorded: tuple[int, float] = (0, 0.0)) -> list[str]:
+    """What makes a run not clean, one line each: it did not end as planned (``recorded``:
+    its samples and seconds), samples are missing on a topic, the MSE leaves samples out,
+    the plant timed out on commands."""
     problems = []
     if complete is False:
-        problems.append('the run did not end as planned (interrupted)')
+        problems.append(f'an interrupted run ({recorded[0]} samples, {recorded[1]:g} s recorded): its figures '
+                        'cover only that part')
     problems += [f'{topic}: {n} planned samples not in the bag' for topic, n in missing.items()]
     if left_out:
         problems.append(f'{left_out} encoder samples have no reference or truth at their stamp and are not '

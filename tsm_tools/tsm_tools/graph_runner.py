@@ -24,6 +24,7 @@ from typing import IO
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.contract import PARENT_ENV
+from tsm_tools import shm
 from tsm_tools.analysis import analyze_bag
 from tsm_tools.cli import CliError
 from tsm_tools.domains import Domain
@@ -42,6 +43,38 @@ EXTERNAL_STALL = 10.0
 # A simulated run whose plant and recorder both report nothing new for this long (and for
 # 5 command time-outs, if the plant's is longer) has stalled: it is stopped, naming them [s].
 STALL = 30.0
+
+
+WORK_PREFIX = 'tsm-run-'      # + the launcher's pid: a run's work folder (parameters, node logs)
+KEPT = 'kept'                 # in a work folder whose logs a failed run named: never removed
+
+
+def keep(work: Path) -> None:
+    """Mark ``work`` as named to the user (its logs explain a failure)."""
+    try:
+        (work / KEPT).touch()
+    except OSError:
+        pass
+
+
+def remove_orphan_work_dirs(tmp: Path | None = None) -> list[Path]:
+    """Remove the work folders of launchers that died without cleaning up (SIGKILL), unless a
+    failed run named them; the folders removed."""
+    removed = []
+    for d in Path(tmp or tempfile.gettempdir()).glob(f'{WORK_PREFIX}*-*'):
+        pid = d.name[len(WORK_PREFIX):].split('-', 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or (d / KEPT).exists() or not d.is_dir():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue             # its launcher lives
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue             # another user's
+        shutil.rmtree(d, ignore_errors=True)
+        removed.append(d)
+    return removed
 
 
 @dataclass
@@ -237,7 +270,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
     check_bag_path(bag)
     bag.parent.mkdir(parents=True, exist_ok=True)
     domain = Domain(domain_id, namespace)
-    work = Path(tempfile.mkdtemp(prefix='tsm-run-'))
+    remove_orphan_work_dirs()
+    work = Path(tempfile.mkdtemp(prefix=f'{WORK_PREFIX}{os.getpid()}-'))
     params_file = config.write(work)
     STOP.stopping = True      # a signal while the processes start is acted on once they have
     env = child_env(domain.id, work / 'ros-logs')
@@ -279,6 +313,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         graph.stop([c.RECORDER])
         graph.status_read()
         domain.release()
+        shm.clean()       # what a node killed (SIGKILL) left in /dev/shm
         if STOP.received:
             interrupted = True   # a signal while a finished run was stopping still stops
         STOP.stopping = False
@@ -290,6 +325,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         held = (f'the recorder held every sample up to t = {graph.recorded_ns / 1e9:.2f} s'
                 if graph.recorded_ns >= 0 else 'the recorder held no complete sample')
         where = '' if external else f'the plant had reached t = {reached:.2f} s, '
+        keep(work)
         raise RunFailed(f'node {failed.name} {how} ({where}{held}); '
                         f'the other nodes were stopped; {bag_state(bag)}'
                         f'\n  node logs: {work}\n  last lines of {failed.name}:\n{failed.tail()}')
@@ -297,6 +333,7 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         hint = (f'; the recorder refused {graph.refused} messages (not signed with this run\'s key, or '
                 f'stamped past its last sample): sign the driver\'s messages with {trust.KEY_ENV}, '
                 'or run --unsigned') if graph.refused else ''
+        keep(work)
         raise RunFailed(f'{stalled}{hint}; {bag_state(bag)}\n  node logs: {work}')
     shutil.rmtree(work, ignore_errors=True)
     if interrupted:

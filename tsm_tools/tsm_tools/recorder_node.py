@@ -26,6 +26,9 @@ from tsm_msgs_py.ready import ReadyGate
 from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter, rosbag2_qos
 
+DRAIN = 0.3     # s with nothing received: what was in flight has come in
+
+
 class ClockMatch:
     """Which /clock messages are the plant's: those stamped with one of its (signed) encoder
     samples, each once.
@@ -128,7 +131,10 @@ class RecorderNode(TsmNode):
         if bad:
             raise ParameterError(f'parameter final_topics is invalid: {bad[0]} is not a recorded sample topic')
         self.expected_topics = final or self.expected_topics
-        self.gate = ReadyGate(self, c.RECORDER, peers)
+        # Without a plan (started by hand: no final stamp, no sample count) the plant's
+        # end-of-run word ends the recording, once what is in flight has come in.
+        planless = not self.params.final_stamp_ns and not self.params.expected_samples
+        self.gate = ReadyGate(self, c.RECORDER, peers, on_run_end=self.on_run_end if planless else None)
         self.clocks: ClockMatch | None = None
         self.ordered: dict[str, int] = {}     # sample topic -> messages on the sample grid, each newer
         self.last_plant_state: bytes | None = None
@@ -159,6 +165,21 @@ class RecorderNode(TsmNode):
         self.held_ns = -1           # every awaited topic holds all samples up to this stamp
         self.last_message = 0.0
         self.foreign = 0      # refused: not signed with this run's key, or past its last sample
+
+    def on_run_end(self) -> None:
+        """The plant finished the run (a recorder without a plan): finalize once nothing has
+        come for DRAIN seconds; the run ended as planned."""
+        if self.done or self.closed:
+            return
+        self.complete = True
+        from rclpy.clock import Clock, ClockType
+        start = time.monotonic()
+
+        def drained() -> None:
+            if time.monotonic() - max(self.last_message, start) >= DRAIN:
+                self.get_logger().info('the plant finished the run and nothing is in flight: finalizing')
+                self.finish(0)
+        self.create_timer(DRAIN / 3, drained, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def bag_status(self) -> Status:
         values = {'messages': sum(self.counts.values()), 'refused': self.foreign,
@@ -279,7 +300,7 @@ class RecorderNode(TsmNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return main_for('tsm_recorder', RecorderNode, args, drain=0.3, executor='draining', help_text=usage(
+    return main_for('tsm_recorder', RecorderNode, args, drain=DRAIN, executor='draining', help_text=usage(
         'tsm_recorder', 'The recorder: every contract topic into a rosbag2 MCAP bag.', [(RecorderParams, '')],
         [('topics', 'contract topics to record (default: all)')]))
 

@@ -1,0 +1,56 @@
+"""Shared-memory segments that Fast DDS processes left behind when they were killed.
+
+Fast DDS's shared-memory transport keeps each segment ``/dev/shm/fastrtps_<id>`` (and each
+port ``fastrtps_port<n>``) beside a lock file ``<segment>_el`` that its owner holds with
+an exclusive ``flock`` for as long as it lives (RobustExclusiveLock in Fast DDS). A
+process killed with SIGKILL never removes them. A segment whose lock anyone can take has
+no owner left: it is what ``fastdds shm clean`` removes, and what :func:`clean` removes
+after a run.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import time
+from pathlib import Path
+
+SHM_DIR = Path('/dev/shm')
+PREFIX = 'fastrtps_'
+LOCK_SUFFIX = '_el'
+
+
+def clean(directory: Path = SHM_DIR, *, min_age: float = 1.0) -> list[str]:
+    """Remove every Fast DDS segment (and its lock file) whose owner is gone; the names
+    removed. Segments younger than ``min_age`` s are left alone (an owner may be between
+    creating its lock file and taking the lock)."""
+    removed = []
+    try:
+        locks = sorted(p for p in directory.iterdir()
+                       if p.name.startswith(PREFIX) and p.name.endswith(LOCK_SUFFIX))
+    except OSError:
+        return removed
+    now = time.time()
+    for lock in locks:
+        segment = lock.with_name(lock.name[:-len(LOCK_SUFFIX)])
+        try:
+            if now - lock.stat().st_mtime < min_age:
+                continue
+            fd = os.open(lock, os.O_RDONLY)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:      # held: its owner lives
+            os.close(fd)
+            continue
+        try:
+            for path in (segment, lock):
+                try:
+                    path.unlink()
+                    removed.append(path.name)
+                except FileNotFoundError:
+                    pass
+        finally:
+            os.close(fd)
+    return removed
