@@ -300,3 +300,30 @@ def test_the_recorder_keeps_only_the_plants_clock():
     m.sample(3 * T)
     assert sum(refused) == 1 + 93 + 1 + 1 and kept == [0, T, 2 * T]
     assert len(m._clocks) == 7 and min(m._clocks) > 3 * T     # bounded: the flood's first ones
+
+
+def test_the_ready_gate_reads_words_as_bytes_and_refuses_the_rest(tmp_path, monkeypatch):
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    from tsm_msgs_py.node_params import Peers
+    from tsm_msgs_py.ready import ReadyGate
+    from tsm_tools.domains import Domain
+    key = trust.new_key()
+    monkeypatch.setenv(trust.KEY_ENV, key)
+    monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'log'))
+    domain = Domain()
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=domain.id)
+    try:
+        node = rclpy.create_node('gate_raw_test', context=ctx)
+        gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.CONTROLLER)))
+        word = trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)
+        gate._heard_raw(serialize_message(String(data='x' * 300)))
+        gate._heard_raw(b'\x00\x01\x00\x00garbage')
+        gate._heard_raw(serialize_message(String(data=word)) + b'\x00\x00')   # padded by another writer
+        assert gate.heard == {c.PLANT} and gate.refused == 2
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        domain.release()

@@ -35,12 +35,17 @@ class ReadyGate:
         self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
         self.heard: set[str] = set()      # peer roles, never more
         self.refused = 0                  # words that are no peer's announcement of this run
-        self._sub = node.create_subscription(String, contract.endpoint(contract.READY), self._heard, qos)
+        # Raw: a word is compared as the bytes it arrives in (no message built per word).
+        self._sub = node.create_subscription(String, contract.endpoint(contract.READY), self._heard_raw, qos,
+                                             raw=True)
         self._on_run_end = on_run_end
         key = run_key()
         self._finished_word = trust.tagged_text(key, contract.READY, contract.RUN_FINISHED)
         self._words = {trust.tagged_text(key, contract.READY, r): r for r in peers.roles}
         self._own_word = trust.tagged_text(key, contract.READY, role)
+        from rclpy.serialization import serialize_message
+        self._raw = {serialize_message(String(data=w)): w for w in (*self._words, self._finished_word)}
+        self._sizes = {len(r) + pad for r in self._raw for pad in range(4)}   # another writer may pad
         self.announced = False
         self.publishers: dict[str, Any] = {}
         self.subscriptions: dict[str, Any] = {}
@@ -50,6 +55,25 @@ class ReadyGate:
         self._timer = node.create_timer(0.02, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     WAIT_LOG_EVERY = 5.0     # seconds between "waiting for" lines
+
+    def _heard_raw(self, raw: bytes) -> None:
+        word = self._raw.get(raw)
+        if word is not None:
+            self._heard(String(data=word))
+        elif len(raw) in self._sizes:      # the bytes of another serializer: read them
+            from rclpy.serialization import deserialize_message
+            try:
+                self._heard(deserialize_message(raw, String))
+            except Exception:
+                self._refuse()
+        else:
+            self._refuse()
+
+    def _refuse(self) -> None:
+        self.refused += 1
+        if self.refused == 1:
+            self.node.get_logger().warning(f'refused a word on {contract.READY} that is no peer of '
+                                           "this run's; further ones are counted")
 
     def _heard(self, msg: String) -> None:
         word = msg.data
@@ -62,10 +86,7 @@ class ReadyGate:
                 self.node.get_logger().info('the plant finished the run: exiting')
                 self._on_run_end()
         else:
-            self.refused += 1
-            if self.refused == 1:
-                self.node.get_logger().warning(f'refused a word on {contract.READY} that is no peer of '
-                                               "this run's; further ones are counted")
+            self._refuse()
 
     def _stop_listening(self) -> None:
         if self._on_run_end is None and self._sub is not None:
