@@ -327,3 +327,36 @@ def test_the_ready_gate_reads_words_as_bytes_and_refuses_the_rest(tmp_path, monk
     finally:
         rclpy.shutdown(context=ctx)
         domain.release()
+
+
+def test_a_node_that_waits_for_the_end_word_listens_only_near_the_runs_end(tmp_path, monkeypatch):
+    """Estimator and controller stop listening on /tsm/ready once they have announced
+    themselves, and listen again from STAMP_LEAD periods before the run's last sample (the
+    word is transient local: heard even if sent before); by hand, with no final stamp, they
+    listen throughout."""
+    rclpy = pytest.importorskip('rclpy')
+    from tsm_msgs_py.node_params import Peers
+    from tsm_msgs_py.ready import ReadyGate
+    from tsm_tools.domains import Domain
+    monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'log'))
+    T, final = 10_000_000, 50 * 10**9
+    domain = Domain()
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=domain.id)
+    try:
+        node = rclpy.create_node('gate_end_test', context=ctx)
+        peers = Peers((c.PLANT, c.ESTIMATOR))
+        gate = ReadyGate(node, c.ESTIMATOR, peers, on_run_end=lambda: None, final_stamp_ns=final, period_ns=T)
+        gate._stop_listening()
+        assert gate._sub is None
+        gate.sample_seen(final - c.STAMP_LEAD * T - T)
+        assert gate._sub is None
+        gate.sample_seen(final - c.STAMP_LEAD * T)
+        assert gate._sub is not None
+        by_hand = ReadyGate(node, c.CONTROLLER, peers, on_run_end=lambda: None)
+        by_hand._stop_listening()
+        assert by_hand._sub is not None
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+        domain.release()

@@ -31,7 +31,7 @@ from tsm_msgs_py.guard import InputGuard, run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
 from tsm_msgs_py.ready import ReadyGate
-from tsm_msgs_py.stamps import stamp_horizon, wall_extrapolated
+from tsm_msgs_py.stamps import RunEndParams, stamp_horizon, wall_extrapolated
 from tsm_controller.watchdog import WatchdogParams
 
 
@@ -53,7 +53,10 @@ class ControllerNode(TsmNode):
                                                     raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
         self.pubs[c.DIAGNOSTICS] = self.diag
-        self.gate = ReadyGate(self, c.CONTROLLER, peers, on_run_end=lambda: self.finish(0))
+        run_end = ParameterGroup(self, RunEndParams).value
+        self.gate = ReadyGate(self, c.CONTROLLER, peers, on_run_end=lambda: self.finish(0),
+                              final_stamp_ns=run_end.final_stamp_ns,
+                              period_ns=c.sample_ns(1, self.config.period))
         self.gate.publishers.update(self.pubs)
         self.gate.subscriptions[c.ESTIMATE] = self.sub
         self.gate.subscriptions[c.ENCODERS] = self.samples_sub
@@ -119,6 +122,7 @@ class ControllerNode(TsmNode):
             return
         now = self.sample_ns = got[0]
         self.samples_seen = True
+        self.gate.sample_seen(now)
         n = self.watchdog.periods
         if not n or self.last_ns is None:
             return
@@ -208,6 +212,7 @@ class ControllerNode(TsmNode):
                               self.last_ns or 0)
             return
         self.last_ns, self.last_wall, self.clocks_since = ns, now, 0
+        self.gate.sample_seen(ns)
         if self.tripped:
             self.tripped = False
             self.get_logger().info('watchdog: estimates are back, control resumed')
@@ -227,7 +232,7 @@ class ControllerNode(TsmNode):
 def main(args: list[str] | None = None) -> int:
     return main_for('tsm_controller', ControllerNode, args, help_text=usage(
         'tsm_controller', 'The controller: estimates in, torque commands out, with a watchdog on its input '
-        '(README "The node graph").', [(ControllerConfig, ''), (WatchdogParams, 'watchdog.')]))
+        '(README "The node graph").', [(ControllerConfig, ''), (WatchdogParams, 'watchdog.'), (RunEndParams, '')]))
 
 
 if __name__ == '__main__':

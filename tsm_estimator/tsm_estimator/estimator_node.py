@@ -18,7 +18,7 @@ from tsm_msgs_py.guard import InputGuard, run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, ParameterGroup, usage
 from tsm_msgs_py.node_support import main_for, TsmNode
 from tsm_msgs_py.ready import ReadyGate
-from tsm_msgs_py.stamps import stamp_horizon, wall_extrapolated
+from tsm_msgs_py.stamps import RunEndParams, stamp_horizon, wall_extrapolated
 
 
 class EstimatorNode(TsmNode):
@@ -31,13 +31,15 @@ class EstimatorNode(TsmNode):
         self.pub = self.create_publisher(JointState, c.endpoint(c.ESTIMATE), qos)
         self.sub = self.create_subscription(JointState, c.endpoint(c.ENCODERS), self.on_encoders, qos, raw=True)
         self.diag = self.create_publisher(c.message_class(c.DIAGNOSTIC_TYPE), c.endpoint(c.DIAGNOSTICS), qos)
-        self.gate = ReadyGate(self, c.ESTIMATOR, peers, on_run_end=lambda: self.finish(0))
+        self.period_ns = c.sample_ns(1, self.config.period)
+        run_end = ParameterGroup(self, RunEndParams).value
+        self.gate = ReadyGate(self, c.ESTIMATOR, peers, on_run_end=lambda: self.finish(0),
+                              final_stamp_ns=run_end.final_stamp_ns, period_ns=self.period_ns)
         self.gate.publishers.update({c.ESTIMATE: self.pub, c.DIAGNOSTICS: self.diag})
         self.gate.subscriptions[c.ENCODERS] = self.sub
         key = run_key()
         self.write = Signer(key).writer(c.ESTIMATE, c.ESTIMATE_NAMES, position=True, velocity=True, effort=True)
         self.publish = self.pub.publish
-        self.period_ns = c.sample_ns(1, self.config.period)
         events = EventLog(self, self.diag)
         self.guard = InputGuard(self, 'encoder message', c.ENCODERS, events, key,
                                 resync_period_ns=self.period_ns)
@@ -83,12 +85,13 @@ class EstimatorNode(TsmNode):
         self.published += 1
         self.publish(self.write(ns, (a.position, j.position), (a.velocity, j.velocity),
                                 (a.acceleration, j.acceleration)))
+        self.gate.sample_seen(ns)
 
 
 def main(args: list[str] | None = None) -> int:
     return main_for('tsm_estimator', EstimatorNode, args, help_text=usage(
         'tsm_estimator', 'The velocity estimator: encoder counts in, velocity and acceleration out '
-        '(README "The velocity estimator").', [(EstimatorConfig, '')]))
+        '(README "The velocity estimator").', [(EstimatorConfig, ''), (RunEndParams, '')]))
 
 
 if __name__ == '__main__':

@@ -23,21 +23,28 @@ class ReadyGate:
 
     In a signed run each word carries the run's tag (trust.tagged_text): only a peer of
     this run can announce itself or end the run. Nothing else heard is kept (a count of
-    refused words), and a node that needs no more words (no ``on_run_end``) stops
-    listening once it has started, so a flood of words costs it nothing.
+    refused words). A node stops listening once it has started, so a flood of words
+    costs it nothing while the run goes on: for good if it needs no more words (no
+    ``on_run_end``); until :meth:`sample_seen` reports a sample within STAMP_LEAD
+    periods of the run's last (``final_stamp_ns``, :class:`RunEndParams`) if it waits
+    for the plant's end-of-run word. Without a final stamp (a node started by hand) it
+    listens throughout.
     """
 
     def __init__(self, node: Node, role: str, peers: Peers,
                  on_all_ready: Callable[[], None] | None = None,
-                 on_run_end: Callable[[], None] | None = None) -> None:
+                 on_run_end: Callable[[], None] | None = None, *,
+                 final_stamp_ns: int = 0, period_ns: int = 0) -> None:
         self.node, self.role, self.peers = node, role, peers
-        qos = contract.ready_qos()
+        qos = self._qos = contract.ready_qos()
         self._pub = node.create_publisher(String, contract.endpoint(contract.READY), qos)
         self.heard: set[str] = set()      # peer roles, never more
         self.refused = 0                  # words that are no peer's announcement of this run
-        # Raw: a word is compared as the bytes it arrives in (no message built per word).
-        self._sub = node.create_subscription(String, contract.endpoint(contract.READY), self._heard_raw, qos,
-                                             raw=True)
+        # Listen again from this stamp on (the end-of-run word is transient local: heard
+        # even when it was sent before); None: listen throughout.
+        self._resume_ns = (max(0, final_stamp_ns - contract.STAMP_LEAD * period_ns)
+                           if final_stamp_ns and on_run_end is not None else None)
+        self._sub = self._subscribe()
         self._on_run_end = on_run_end
         key = run_key()
         self._finished_word = trust.tagged_text(key, contract.READY, contract.RUN_FINISHED)
@@ -55,6 +62,17 @@ class ReadyGate:
         self._timer = node.create_timer(0.02, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     WAIT_LOG_EVERY = 5.0     # seconds between "waiting for" lines
+
+    def _subscribe(self):
+        # Raw: a word is compared as the bytes it arrives in (no message built per word).
+        return self.node.create_subscription(String, contract.endpoint(contract.READY), self._heard_raw,
+                                             self._qos, raw=True)
+
+    def sample_seen(self, stamp_ns: int) -> None:
+        """A sample of the run came (stamp): near the run's end, listen for its end-of-run word."""
+        if self._resume_ns is not None and stamp_ns >= self._resume_ns and self._sub is None:
+            self._resume_ns = None
+            self._sub = self._subscribe()
 
     def _heard_raw(self, raw: bytes) -> None:
         word = self._raw.get(raw)
@@ -89,7 +107,7 @@ class ReadyGate:
             self._refuse()
 
     def _stop_listening(self) -> None:
-        if self._on_run_end is None and self._sub is not None:
+        if (self._on_run_end is None or self._resume_ns is not None) and self._sub is not None:
             self.node.destroy_subscription(self._sub)
             self._sub = None
 

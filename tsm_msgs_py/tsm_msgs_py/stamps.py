@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 from tsm_msgs_py import contract
+from tsm_msgs_py.params import ParamGroup, spec
 
 
 class JumpFollower:
@@ -52,3 +54,13 @@ def stamp_horizon(last_ns: int | None, clock_ns: int, period_ns: int) -> int:
     known = max(clock_ns, -1 if last_ns is None else last_ns)
     return max(known, 0) + contract.STAMP_LEAD * period_ns
 
+
+
+@dataclass(frozen=True)
+class RunEndParams(ParamGroup):
+    """The run's last sample, for the nodes that end with the plant's end-of-run word
+    (estimator, controller): they listen for it only near that stamp (ready.ReadyGate)."""
+
+    final_stamp_ns: int = spec(0, low=0, high=2**62, read_only=True,
+                               doc="the run's last sample stamp [ns]: /tsm/ready is heard from "
+                                   'STAMP_LEAD periods before it on (0: not known, heard throughout)')

@@ -98,15 +98,18 @@ class RunConfig:
         without its metadata)."""
         s, lockstep = self.scenario, self.mode == 'lockstep'
         samples = int(round(self.duration / s.plant.period))
+        final = c.sample_ns(samples - 1, s.plant.period)      # the run's last sample
         peers = [r for r in c.ROLES if r in self.roles]
         own = s.node_parameters
         out = {
             'tsm_plant': merge(own.get('tsm_plant', {}),
                                {'seed': s.plant.seed, 'mode': self.mode, 'duration': self.duration,
                                 'peers': peers, 'progress_every': 10}),
-            'tsm_estimator': merge(own.get('tsm_estimator', {}), {'peers': peers, 'use_sim_time': lockstep}),
-            'tsm_controller': merge(own.get('tsm_controller', {}), {'peers': peers, 'use_sim_time': lockstep}),
-            'tsm_recorder': {'bag': str(self.bag), 'final_stamp_ns': c.sample_ns(samples - 1, s.plant.period),
+            'tsm_estimator': merge(own.get('tsm_estimator', {}), {'peers': peers, 'use_sim_time': lockstep,
+                                                                  'final_stamp_ns': final}),
+            'tsm_controller': merge(own.get('tsm_controller', {}), {'peers': peers, 'use_sim_time': lockstep,
+                                                                    'final_stamp_ns': final}),
+            'tsm_recorder': {'bag': str(self.bag), 'final_stamp_ns': final,
                              'planned_samples': samples,
                              'peers': peers, 'expect_clock': lockstep},
         }

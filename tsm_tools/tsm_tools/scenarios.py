@@ -24,14 +24,15 @@ from tsm_model import rig
 from tsm_estimator.config import EstimatorConfig
 from tsm_msgs_py.params import ParameterError, ParamGroup, build, flatten, iter_specs, spec
 from tsm_controller.watchdog import WatchdogParams
+from tsm_msgs_py.stamps import RunEndParams
 from tsm_plant.plant import PlantParams
 from tsm_plant.run_params import PlantRunParams
 from tsm_tools import safe_yaml
 
 NODES = {'tsm_plant': PlantParams, 'tsm_estimator': EstimatorConfig, 'tsm_controller': ControllerConfig}
 # Node-level groups besides the core's (run mode, safe state, watchdog), with their prefix.
-NODE_EXTRAS = {'tsm_plant': ((PlantRunParams, ''),), 'tsm_estimator': (),
-               'tsm_controller': ((WatchdogParams, 'watchdog.'),)}
+NODE_EXTRAS = {'tsm_plant': ((PlantRunParams, ''),), 'tsm_estimator': ((RunEndParams, ''),),
+               'tsm_controller': ((WatchdogParams, 'watchdog.'), (RunEndParams, ''))}
 COMMON = {'peers', 'use_sim_time'}
 
 
