@@ -85,8 +85,7 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         if meta.get('mode') == 'realtime':
             late = int(state.column('position', 'late_commands')[-1])
     period_ns = int(round(period * 1e9))
-    encoder_stamps = np.unique(np.concatenate([p.log_time for p in scanned.topic_parts(c.ENCODERS)]
-                                              or [np.zeros(0, np.int64)]))
+    encoder_stamps = distinct(scanned.topic_parts(c.ENCODERS))
     said = _complete(meta, int(data['t'].size), period)
     # An interrupted run is judged up to the plant's last sample: a gap before it is still a gap.
     until = int(encoder_stamps[-1]) + period_ns if said is False and encoder_stamps.size else None
@@ -145,12 +144,20 @@ def missing_samples(scanned, meta: dict[str, str], period_ns: int, *, until_ns: 
         n = min(n, -(-until_ns // period_ns))
     out = {}
     for topic in run_topics(meta):
-        stamps = [p.log_time for p in scanned.topic_parts(topic)]
-        t = np.unique(np.concatenate(stamps)) if stamps else np.zeros(0, np.int64)
+        t = distinct(scanned.topic_parts(topic))
         present = int(np.count_nonzero((t >= 0) & (t < n * period_ns) & (t % period_ns == 0)))
         if present < n:
             out[topic] = n - present
     return out
+
+
+def distinct(parts) -> np.ndarray:
+    """The distinct log times of a topic's message parts, ascending (a recorded topic is in
+    order already: checked, and sorted only if it is not)."""
+    t = np.concatenate([p.log_time for p in parts]) if parts else np.zeros(0, np.int64)
+    if t.size > 1 and not bool(np.all(t[1:] > t[:-1])):
+        t = np.unique(t)
+    return t
 
 
 def run_problems(complete: bool | None, missing: dict[str, int], left_out: int, faults: int | None,

@@ -7,6 +7,7 @@ the layout is fixed by the contract, and the analysis of an hour-long bag stays 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -177,10 +178,24 @@ def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
 
 
 def metadata(bag: Path) -> dict:
-    """The rosbag2 metadata (``rosbag2_bagfile_information``), or {} if it is missing."""
+    """The rosbag2 metadata (``rosbag2_bagfile_information``), or {} if it is missing.
+
+    Read once per version of the file (an analysis asks for it several times); the
+    caller gets the one parsed dict and must not change it.
+    """
     path = Path(bag) / 'metadata.yaml'
+    try:
+        st = path.stat()
+    except OSError:
+        return {}
     if not path.is_file():
         return {}
+    return _metadata(str(path), st.st_ino, st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=16)
+def _metadata(name: str, _ino: int, _mtime_ns: int, _size: int) -> dict:
+    path = Path(name)
     try:
         data = safe_yaml.load_file(path, f'{path}: metadata.yaml')
     except safe_yaml.YamlError as exc:
