@@ -163,13 +163,10 @@ def test_a_flood_leaves_the_run_clean_or_the_run_says_what_it_lost(tmp_path, cle
     assert 'Traceback' not in launch.stderr
 
 
-def test_the_ready_gate_keeps_only_its_peers_tagged_words(tmp_path, monkeypatch):
-    """What a node hears on /tsm/ready is a peer role or nothing: a flood of words grows no
-    table, an untagged or foreign-tagged role announces nobody in a signed run."""
+@pytest.fixture
+def gate_node(tmp_path, monkeypatch):
+    """An rclpy node on a private domain, and the run key in its environment (hex)."""
     rclpy = pytest.importorskip('rclpy')
-    from std_msgs.msg import String
-    from tsm_msgs_py.node_params import Peers
-    from tsm_msgs_py.ready import ReadyGate
     from tsm_tools.domains import Domain
     key = trust.new_key()
     monkeypatch.setenv(trust.KEY_ENV, key)
@@ -177,26 +174,36 @@ def test_the_ready_gate_keeps_only_its_peers_tagged_words(tmp_path, monkeypatch)
     domain = Domain()
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=domain.id)
+    node = rclpy.create_node('gate_test', context=ctx)
     try:
-        node = rclpy.create_node('gate_test', context=ctx)
-        ended = []
-        gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.ESTIMATOR, c.CONTROLLER)),
-                         on_run_end=lambda: ended.append(1))
-        for i in range(20_000):
-            gate._heard(String(data=f'estimator-{i}'))
-        other = trust.tagged_text(bytes.fromhex(trust.new_key()), c.READY, c.PLANT)
-        for word in (c.PLANT, other, c.RUN_FINISHED, f'{c.RUN_FINISHED}:{other.split(":")[1]}'):
-            gate._heard(String(data=word))
-        assert gate.heard == set() and gate.refused == 20_004 and not ended
-        gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)))
-        gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.RUN_FINISHED)))
-        assert gate.heard == {c.PLANT} and ended == [1]
-        assert c.ready_role(trust.tagged_text(bytes.fromhex(key), c.READY, c.ESTIMATOR)) == c.ESTIMATOR
-        assert c.ready_role('estimator-3') is None and c.ready_role(c.RUN_FINISHED) is None
-        node.destroy_node()
+        yield node, key
     finally:
+        node.destroy_node()
         rclpy.shutdown(context=ctx)
         domain.release()
+
+
+def test_the_ready_gate_keeps_only_its_peers_tagged_words(gate_node):
+    """What a node hears on /tsm/ready is a peer role or nothing: a flood of words grows no
+    table, an untagged or foreign-tagged role announces nobody in a signed run."""
+    from std_msgs.msg import String
+    from tsm_msgs_py.node_params import Peers
+    from tsm_msgs_py.ready import ReadyGate
+    node, key = gate_node
+    ended = []
+    gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.ESTIMATOR, c.CONTROLLER)),
+                     on_run_end=lambda: ended.append(1))
+    for i in range(20_000):
+        gate._heard(String(data=f'estimator-{i}'))
+    other = trust.tagged_text(bytes.fromhex(trust.new_key()), c.READY, c.PLANT)
+    for word in (c.PLANT, other, c.RUN_FINISHED, f'{c.RUN_FINISHED}:{other.split(":")[1]}'):
+        gate._heard(String(data=word))
+    assert gate.heard == set() and gate.refused == 20_004 and not ended
+    gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)))
+    gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.RUN_FINISHED)))
+    assert gate.heard == {c.PLANT} and ended == [1]
+    assert c.ready_role(trust.tagged_text(bytes.fromhex(key), c.READY, c.ESTIMATOR)) == c.ESTIMATOR
+    assert c.ready_role('estimator-3') is None and c.ready_role(c.RUN_FINISHED) is None
 
 
 @pytest.mark.parametrize('mode', ['near-clock', 'clock'])
@@ -302,61 +309,37 @@ def test_the_recorder_keeps_only_the_plants_clock():
     assert len(m._clocks) == 7 and min(m._clocks) > 3 * T     # bounded: the flood's first ones
 
 
-def test_the_ready_gate_reads_words_as_bytes_and_refuses_the_rest(tmp_path, monkeypatch):
-    rclpy = pytest.importorskip('rclpy')
+def test_the_ready_gate_reads_words_as_bytes_and_refuses_the_rest(gate_node):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
     from tsm_msgs_py.node_params import Peers
     from tsm_msgs_py.ready import ReadyGate
-    from tsm_tools.domains import Domain
-    key = trust.new_key()
-    monkeypatch.setenv(trust.KEY_ENV, key)
-    monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'log'))
-    domain = Domain()
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=domain.id)
-    try:
-        node = rclpy.create_node('gate_raw_test', context=ctx)
-        gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.CONTROLLER)))
-        word = trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)
-        gate._heard_raw(serialize_message(String(data='x' * 300)))
-        gate._heard_raw(b'\x00\x01\x00\x00garbage')
-        gate._heard_raw(serialize_message(String(data=word)) + b'\x00\x00')   # padded by another writer
-        assert gate.heard == {c.PLANT} and gate.refused == 2
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
-        domain.release()
+    node, key = gate_node
+    gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.CONTROLLER)))
+    word = trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)
+    gate._heard_raw(serialize_message(String(data='x' * 300)))
+    gate._heard_raw(b'\x00\x01\x00\x00garbage')
+    gate._heard_raw(serialize_message(String(data=word)) + b'\x00\x00')   # padded by another writer
+    assert gate.heard == {c.PLANT} and gate.refused == 2
 
 
-def test_a_node_that_waits_for_the_end_word_listens_only_near_the_runs_end(tmp_path, monkeypatch):
+def test_a_node_that_waits_for_the_end_word_listens_only_near_the_runs_end(gate_node):
     """Estimator and controller stop listening on /tsm/ready once they have announced
     themselves, and listen again from STAMP_LEAD periods before the run's last sample (the
     word is transient local: heard even if sent before); by hand, with no final stamp, they
     listen throughout."""
-    rclpy = pytest.importorskip('rclpy')
     from tsm_msgs_py.node_params import Peers
     from tsm_msgs_py.ready import ReadyGate
-    from tsm_tools.domains import Domain
-    monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'log'))
+    node, _ = gate_node
     T, final = 10_000_000, 50 * 10**9
-    domain = Domain()
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=domain.id)
-    try:
-        node = rclpy.create_node('gate_end_test', context=ctx)
-        peers = Peers((c.PLANT, c.ESTIMATOR))
-        gate = ReadyGate(node, c.ESTIMATOR, peers, on_run_end=lambda: None, final_stamp_ns=final, period_ns=T)
-        gate._stop_listening()
-        assert gate._sub is None
-        gate.sample_seen(final - c.STAMP_LEAD * T - T)
-        assert gate._sub is None
-        gate.sample_seen(final - c.STAMP_LEAD * T)
-        assert gate._sub is not None
-        by_hand = ReadyGate(node, c.CONTROLLER, peers, on_run_end=lambda: None)
-        by_hand._stop_listening()
-        assert by_hand._sub is not None
-        node.destroy_node()
-    finally:
-        rclpy.shutdown(context=ctx)
-        domain.release()
+    peers = Peers((c.PLANT, c.ESTIMATOR))
+    gate = ReadyGate(node, c.ESTIMATOR, peers, on_run_end=lambda: None, final_stamp_ns=final, period_ns=T)
+    gate._stop_listening()
+    assert gate._sub is None
+    gate.sample_seen(final - c.STAMP_LEAD * T - T)
+    assert gate._sub is None
+    gate.sample_seen(final - c.STAMP_LEAD * T)
+    assert gate._sub is not None
+    by_hand = ReadyGate(node, c.CONTROLLER, peers, on_run_end=lambda: None)
+    by_hand._stop_listening()
+    assert by_hand._sub is not None
