@@ -39,6 +39,7 @@ def one_line(cmd: list, match: str, timeout: float = 60) -> None:
     ('a:\n' + ''.join('  ' * i + f'  k{i}:\n' for i in range(3000)) + '  ' * 3001 + 'v: 1\n',
      'nested deeper than 64 levels'),
     (BOMB, 'its aliases expand it past 1000000 nodes'),
+    ('a: &a {b: *a}\n', r'an alias refers to a collection it is inside \(\*a\)'),
     ('a: [1, 2\n', 'not valid YAML'),
 ])
 def test_the_reader_refuses_in_one_line(text, match):
@@ -81,12 +82,16 @@ def test_hostile_metadata_is_one_line_in_every_bag_tool(bag, tool, change, match
     one_line([BIN / tool[0], bag, *tool[1:]], match)
 
 
-def test_an_alias_bomb_in_a_parameter_value_is_one_line(tmp_path):
+@pytest.mark.parametrize('text, match', [
+    (BOMB + 'tsm_controller:\n  ros__parameters:\n    pid.kp: *l9\n', 'its aliases expand it past'),
+    ('tsm_controller: &c\n  ros__parameters:\n    x: *c\n', 'an alias refers to a collection it is inside'),
+], ids=['bomb', 'recursive'])
+def test_an_alias_bomb_in_a_parameter_value_is_one_line(tmp_path, text, match):
     f = tmp_path / 'p.yaml'
-    f.write_text(BOMB + 'tsm_controller:\n  ros__parameters:\n    pid.kp: *l9\n')
+    f.write_text(text)
     for cmd in ([BIN / 'tsm-sim', '--scenario', 'experiment', '--duration', '1', '--params', f],
                 [BIN / 'tsm-launch', '--scenario', 'experiment', '--duration', '1', '--params', f]):
-        one_line(cmd, 'its aliases expand it past')
+        one_line(cmd, match)
 
 
 @pytest.mark.parametrize('content, match', [

@@ -188,7 +188,7 @@ def test_a_run_that_makes_no_progress_is_stopped_naming_what_stalled(tmp_path):
     """The recorder held (SIGSTOP) well past --stall-timeout: the plant waits at its
     backpressure bound, nothing moves, and tsm-launch stops the run after the stall
     timeout with one line naming the recorder, instead of hanging."""
-    stall = 5.0     # the least it can be: 5 command time-outs of 1 s
+    stall = 11.0    # the least it can be: 11 command time-outs of 1 s
 
     def hold(proc) -> None:
         pid = node_pid(proc, 'recorder_node')
@@ -202,3 +202,14 @@ def test_a_run_that_makes_no_progress_is_stopped_naming_what_stalled(tmp_path):
     first = err.strip().splitlines()[0]
     assert first.startswith(f'tsm-launch: error: the run made no progress for {stall:g} s: stalled: '
                             'tsm_recorder (the plant waits for it to catch up)'), err
+
+
+def test_a_run_of_a_half_period_length_is_clean(tmp_path):
+    """0.295 s: the run makes round(0.295/0.01) = 29 samples (the float quotient is 29.4999…);
+    the recorder, the analysis and tsm-launch count the same 29."""
+    bag = tmp_path / 'short'
+    out = subprocess.run([str(BIN / 'tsm-launch'), '--scenario', 'experiment', '--duration', '0.295', '--bag', str(bag),
+                          '--no-progress', '--json'], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result['samples'] == 29 and result['problems'] == []

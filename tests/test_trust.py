@@ -287,26 +287,28 @@ def test_a_real_jump_is_followed_and_a_foreign_stream_beside_the_real_one_is_not
 
 
 def test_the_recorder_keeps_only_the_plants_clock():
+    from tsm_msgs_py.cdr import encode_clock
     from tsm_tools.recorder_node import ClockMatch
     kept, refused = [], []
-    m = ClockMatch(lambda s, raw: kept.append(s), refused.append, keep=8)
     T = 10_000_000
-    m.clock(0, b'0')              # before its sample, as the plant publishes them
+    m = ClockMatch(lambda s, raw: kept.append((s, raw)), refused.append, period_ns=T, lead=8)
+    m.clock(0)                    # before its sample, as the plant publishes them
     m.sample(0)
     m.sample(T)                   # a sample whose /clock comes after it
-    m.clock(T, b'1')
-    m.clock(T, b'1')              # heard twice: once
-    for k in range(100):          # a flood of future stamps
-        m.clock(900 * 10**9 + k, b'x')
-    m.clock(2 * T, b'2')          # the plant's next one still gets in
+    m.clock(T)
+    m.clock(T)                    # heard twice: once
+    for k in range(100):          # a flood: off the grid, or far ahead
+        m.clock(2 * T + 1 + k)
+        m.clock(900 * 10**9 + k * T)
+    m.clock(2 * T)                # the plant's next one still gets in
     m.sample(2 * T)
-    m.clock(0, b'0')              # an old one
-    assert kept == [0, T, 2 * T]
-    assert sum(refused) == 1 + 93 + 1
-    m.clock(3 * T - 1, b'y')      # off the plant's samples: gone at the next one
-    m.sample(3 * T)
-    assert sum(refused) == 1 + 93 + 1 + 1 and kept == [0, T, 2 * T]
-    assert len(m._clocks) == 7 and min(m._clocks) > 3 * T     # bounded: the flood's first ones
+    m.clock(0)                    # an old one
+    assert kept == [(s, encode_clock(s)) for s in (0, T, 2 * T)]     # the plant's bytes
+    assert sum(refused) == 1 + 200 + 1 and m._clocks == set()
+    for k in range(3, 3 + 8):     # ahead, on the grid, within the lead: held, and bounded
+        m.clock(k * T)
+    m.clock(11 * T)
+    assert len(m._clocks) == 8 and sum(refused) == 203
 
 
 def test_the_ready_gate_reads_words_as_bytes_and_refuses_the_rest(gate_node):

@@ -1,5 +1,5 @@
 # tsm-tune: study 'tune-adaptive', best of 80 trials (trial 65):
-# worst encoder MSE 0.000317484 rad² over 12 configurations of rig-experiment
+# worst encoder MSE 0.000317484 rad² (its gains unrounded) over 12 configurations of rig-experiment
 tsm_controller:
   ros__parameters:
     kind: adaptive_backstepping

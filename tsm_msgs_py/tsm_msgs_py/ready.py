@@ -70,9 +70,10 @@ class ReadyGate:
 
     def sample_seen(self, stamp_ns: int) -> None:
         """A sample of the run came (stamp): near the run's end, listen for its end-of-run word."""
-        if self._resume_ns is not None and stamp_ns >= self._resume_ns and self._sub is None:
-            self._resume_ns = None
-            self._sub = self._subscribe()
+        if self._resume_ns is not None and stamp_ns >= self._resume_ns:
+            self._resume_ns = None       # from here on listen, whatever came first
+            if self._sub is None:
+                self._sub = self._subscribe()
 
     def _heard_raw(self, raw: bytes) -> None:
         word = self._raw.get(raw)

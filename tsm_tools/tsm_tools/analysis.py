@@ -112,13 +112,18 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
 
 
 def planned_samples(meta: dict[str, str], period_ns: int) -> int | None:
-    """The samples the run was to have (its duration over the period), or None if the bag
+    """The samples the run was to have, as the run counted them (``planned_samples``; in
+    older bags its duration over the period, as the run computed it), or None if the bag
     does not say."""
+    try:
+        return int(meta['planned_samples'])
+    except (KeyError, ValueError):
+        pass
     try:
         duration = float(meta['duration_s'])
     except (KeyError, ValueError):
         return None
-    return int(round(duration * 1e9 / period_ns)) if period_ns > 0 and math.isfinite(duration) else None
+    return int(round(duration / (period_ns / 1e9))) if period_ns > 0 and math.isfinite(duration) else None
 
 
 def run_topics(meta: dict[str, str]) -> tuple[str, ...]:

@@ -132,9 +132,10 @@ def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
 
     A bag folder is the files its metadata.yaml lists (``relative_file_paths``): an .mcap
     beside them (a file of another run dropped in) is refused, never read into the result.
-    Without metadata.yaml (a recorder killed before it closed the bag), or with one that
-    cannot be read and ``damaged_metadata`` (recovery), the folder must hold exactly one
-    .mcap file.
+    Without metadata.yaml (a recorder killed before it closed the bag) the folder must
+    hold exactly one .mcap file. ``damaged_metadata`` (recovery) takes what is there: a
+    metadata.yaml that cannot be read counts as none, and then every .mcap file of the
+    folder is read; a listed file that is missing is passed over.
     """
     bag = Path(bag)
     if not bag.exists():
@@ -153,7 +154,7 @@ def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
     if listed is None:
         if not found:
             raise BagError(f'{bag}: not a bag (no .mcap file in it)')
-        if len(found) > 1:
+        if len(found) > 1 and not damaged_metadata:
             raise BagError(f'{bag}: {len(found)} .mcap files and no metadata.yaml to say which are the bag\'s '
                            f'({", ".join(p.name for p in found)})')
         files = found
@@ -166,6 +167,8 @@ def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
             if Path(name).is_absolute() or path.parent.resolve() != bag.resolve() or path.suffix != '.mcap':
                 raise BagError(f'{bag}: metadata.yaml lists {name!r}, not an .mcap file of the bag folder')
             if not path.exists():
+                if damaged_metadata:
+                    continue
                 raise BagError(f'{path}: listed in metadata.yaml but missing')
             files.append(path)
         stray = [p.name for p in found if p not in files]

@@ -40,9 +40,12 @@ START_ORDER = (c.RECORDER, c.ESTIMATOR, c.CONTROLLER, c.PLANT)
 NICE = {c.RECORDER: 10}
 # An external driver that sends nothing new for this long has stopped [s].
 EXTERNAL_STALL = 10.0
-# A simulated run whose plant and recorder both report nothing new for this long (and for
-# 5 command time-outs, if the plant's is longer) has stalled: it is stopped, naming them [s].
+# A simulated run whose plant and recorder both report nothing new for this long has
+# stalled: it is stopped, naming what stalled [s].
 STALL = 30.0
+# ... and never less than this many of the plant's command time-outs: a plant that steps
+# on time-outs alone reports its progress every 10 samples (run_config's progress_every).
+STALL_TIMEOUTS = 11
 
 
 WORK_PREFIX = 'tsm-run-'      # + the launcher's pid: a run's work folder (parameters, node logs)
@@ -61,17 +64,26 @@ def remove_orphan_work_dirs(tmp: Path | None = None) -> list[Path]:
     """Remove the work folders of launchers that died without cleaning up (SIGKILL), unless a
     failed run named them; the folders removed."""
     removed = []
-    for d in Path(tmp or tempfile.gettempdir()).glob(f'{WORK_PREFIX}*-*'):
+    try:
+        found = list(Path(tmp or tempfile.gettempdir()).glob(f'{WORK_PREFIX}*-*'))
+    except OSError:
+        return removed
+    for d in found:
         pid = d.name[len(WORK_PREFIX):].split('-', 1)[0]
-        if not pid.isdigit() or int(pid) == os.getpid() or (d / KEPT).exists() or not d.is_dir():
+        if not pid.isdigit() or int(pid) == os.getpid():
             continue
         try:
             os.kill(int(pid), 0)
-            continue             # its launcher lives
+            continue             # its launcher lives (or another user's process has the pid)
         except ProcessLookupError:
             pass
-        except PermissionError:
-            continue             # another user's
+        except OSError:
+            continue
+        try:
+            if d.is_symlink() or not d.is_dir() or d.stat().st_uid != os.getuid() or (d / KEPT).exists():
+                continue         # only this user's own folders, and not those a failure named
+        except OSError:
+            continue
         shutil.rmtree(d, ignore_errors=True)
         removed.append(d)
     return removed
@@ -295,7 +307,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         else:
             timeout = float(config.sections()['tsm_plant'].get('command_timeout', 1.0))
             failed, stalled = _watch_simulated(graph, bar, bag, scenario.plant.period, start_timeout, grace,
-                                               t_start, stall=max(stall, 5 * timeout), timeout_s=timeout)
+                                               t_start, stall=max(stall, STALL_TIMEOUTS * timeout),
+                                               timeout_s=timeout)
         if failed is None and not stalled:
             bar.update(duration, time.monotonic() - t_start)     # the last sample is in: 100 %
     except KeyboardInterrupt:

@@ -20,7 +20,7 @@ from tsm_msgs_py.params import ParameterError
 from tsm_tools.bag import BagError
 from tsm_tools.cli import MAX_WAIT, CliError, check_range, fail
 from tsm_tools.domains import DOMAIN_ID_MAX
-from tsm_tools.graph_runner import STALL, STOP, Interrupted, RunFailed, RunResult, run_graph
+from tsm_tools.graph_runner import STALL, STALL_TIMEOUTS, STOP, Interrupted, RunFailed, RunResult, run_graph
 from tsm_tools.run_config import (
     LOOP_ROLES, SEED_MAX, check_bag_path, check_duration, check_mode, check_seed, default_bag)
 from tsm_tools.scenarios import Scenario, ScenarioError, available, load
@@ -65,7 +65,7 @@ def _parser() -> argparse.ArgumentParser:
                         'how the others reacted (default 3)')
     p.add_argument('--stall-timeout', type=float, default=STALL,
                    help='seconds without a new sample from the plant or the recorder after which a run '
-                        f'is stopped, naming what stalled (default {STALL:g}; at least 5 command time-outs)')
+                        f'is stopped, naming what stalled (default {STALL:g}; at least {STALL_TIMEOUTS} command time-outs)')
     return p
 
 

@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
-from tsm_msgs_py.cdr import CdrError, decode_joint_state, stamp_ns
+from tsm_msgs_py.cdr import CdrError, decode_joint_state, encode_clock, stamp_ns
 from tsm_msgs_py.diagnostics import EventLog, Status, StatusUpdater
 from tsm_msgs_py.guard import run_key, Signer
 from tsm_msgs_py.node_params import declare_peers, declare_string_list, ParameterGroup, usage
@@ -27,50 +27,55 @@ from tsm_msgs_py.params import ParameterError, ParamGroup, spec
 from tsm_tools.bag_writer import BagWriter, rosbag2_qos
 
 DRAIN = 0.3     # s with nothing received: what was in flight has come in
+CDR_HEADER = encode_clock(0)[:4]      # little-endian CDR, as the graph's nodes write
+CLOCK_BYTES = len(encode_clock(0))
+MIN_STAMPED = 12                      # the CDR header and a stamp
 
 
 class ClockMatch:
-    """Which /clock messages are the plant's: those stamped with one of its (signed) encoder
-    samples, each once.
+    """Which /clock messages are the plant's: one at the stamp of each of its (signed)
+    encoder samples.
 
-    A Clock has no header to sign, and one stamped S is byte for byte the plant's own
-    /clock of sample S, so it is recorded once the encoder sample S is in, and only then;
-    any other stamp is refused. Both tables are bounded: a flood of foreign stamps
-    evicts the farthest in the future (never the plant's next ones), an encoder sample
-    whose /clock never came is forgotten after ``keep`` newer ones.
+    A Clock has no header to sign, and the plant's /clock of sample S is ``encode_clock(S)``,
+    so the recorder writes exactly those bytes once the encoder sample S and a /clock
+    stamped S are both in, and nothing else. A /clock is held only if it is on the
+    sample grid (``period_ns``, when known) and at most ``lead`` samples past the newest
+    encoder sample: the table holds at most ``lead`` stamps, so a flood can neither grow
+    it nor push the plant's next /clock out. An encoder sample whose /clock never came is
+    forgotten after ``lead`` newer ones.
     """
 
-    def __init__(self, record, refused, keep: int = 4 * c.STAMP_LEAD) -> None:
-        self._record, self._refused, self._keep = record, refused, keep
-        self._clocks: dict[int, bytes] = {}    # /clock stamps heard, no encoder sample yet
-        self._samples: set[int] = set()        # encoder stamps without their /clock yet
-        self._newest = -1                      # newest encoder stamp
+    def __init__(self, record, refused, period_ns: int = 0, lead: int = c.RECORDER_LEAD) -> None:
+        self._record, self._refused, self._period, self._lead = record, refused, period_ns, lead
+        self._clocks: set[int] = set()     # /clock stamps heard, no encoder sample yet
+        self._samples: set[int] = set()    # encoder stamps without their /clock yet
+        self._newest = -1                  # newest encoder stamp
 
-    def clock(self, stamp: int, raw: bytes) -> None:
+    def clock(self, stamp: int) -> None:
         if stamp in self._samples:
             self._samples.discard(stamp)
-            self._record(stamp, raw)
-        elif stamp > self._newest and stamp not in self._clocks:
-            self._clocks[stamp] = raw
-            if len(self._clocks) > self._keep:
-                del self._clocks[max(self._clocks)]
-                self._refused(1)
-        else:
-            self._refused(1)     # an old stamp, or one heard already
+            self._record(stamp, encode_clock(stamp))
+            return
+        period = self._period
+        ahead = self._lead * (period or 1)
+        if (stamp <= self._newest or stamp in self._clocks or stamp > max(self._newest, 0) + ahead
+                or (period and stamp % period) or len(self._clocks) >= self._lead):
+            self._refused(1)     # old, heard already, off the grid or too far ahead
+            return
+        self._clocks.add(stamp)
 
     def sample(self, stamp: int) -> None:
         self._newest = max(self._newest, stamp)
-        raw = self._clocks.pop(stamp, None)
-        if raw is not None:
-            self._record(stamp, raw)
+        if stamp in self._clocks:
+            self._clocks.discard(stamp)
+            self._record(stamp, encode_clock(stamp))
         else:
             self._samples.add(stamp)
-            if len(self._samples) > self._keep:
+            if len(self._samples) > self._lead:
                 self._samples.discard(min(self._samples))
         if self._clocks:     # encoders come in order: a /clock before this sample has no sample now
             stale = [s for s in self._clocks if s < stamp]
-            for s in stale:
-                del self._clocks[s]
+            self._clocks.difference_update(stale)
             if stale:
                 self._refused(len(stale))
 
@@ -209,6 +214,9 @@ class RecorderNode(TsmNode):
                     self.get_logger().warning(f'refused a message on {topic} not signed with this '
                                               "run's key; further ones are counted")
                 return
+            if len(raw) < MIN_STAMPED:
+                self.foreign += 1      # too short to hold a header
+                return
             stamp = stamp_ns(raw)
             if final and stamp > final and timed:
                 # Stamped past the run's last sample: not from this run's loop.
@@ -252,16 +260,19 @@ class RecorderNode(TsmNode):
 
         if topic != c.CLOCK:
             return on_message
-        clocks = self.clocks = ClockMatch(record, lambda n: setattr(self, 'foreign', self.foreign + n))
+        clocks = self.clocks = ClockMatch(record, lambda n: setattr(self, 'foreign', self.foreign + n), period)
 
         def on_clock(raw: bytes) -> None:
             if self.closed:
+                return
+            if len(raw) != CLOCK_BYTES or raw[:4] != CDR_HEADER:
+                self.foreign += 1      # not a Clock as the plant encodes one
                 return
             stamp = stamp_ns(raw)
             if final and stamp > final:
                 self.foreign += 1
                 return
-            clocks.clock(stamp, raw)
+            clocks.clock(stamp)
 
         return on_clock
 

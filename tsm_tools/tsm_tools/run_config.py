@@ -130,6 +130,7 @@ class RunConfig:
         meta = {'scenario': s.name, 'mode': self.mode, 'plant': 'external' if self.external else 'simulated',
                 'controller': s.controller.kind, 'estimator': s.estimator.kind,
                 'duration_s': repr(self.duration), 'namespace': self.namespace,
+                'planned_samples': str(int(round(self.duration / s.plant.period))),
                 'parameters': parameters,
                 'parameter_digest': hashlib.sha256(parameters.encode()).hexdigest()[:16],
                 'launched_by': self.launched_by}

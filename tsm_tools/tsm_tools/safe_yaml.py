@@ -50,10 +50,14 @@ def check(text: str, source: str, *, max_depth: int = MAX_DEPTH, max_nodes: int 
     ``max_nodes``. Syntax errors are left to the loader, which words them."""
     sizes: dict[str, int] = {}          # anchor -> expanded node count
     stack: list[list] = []              # open collections: [anchor, node count so far]
+    open_anchors: set[str] = set()      # anchors of collections not yet closed
     total = 0
     try:
         for event in yaml.parse(text, Loader=_PARSER):
             kind = type(event)
+            if kind is yaml.AliasEvent and event.anchor in open_anchors:
+                raise YamlError(f'{source}: an alias refers to a collection it is inside (*{event.anchor}): '
+                                'the document would be infinite')
             if kind is yaml.ScalarEvent or kind is yaml.AliasEvent:
                 n = 1 if kind is yaml.ScalarEvent else sizes.get(event.anchor, 1)
                 if kind is yaml.ScalarEvent and event.anchor is not None:
@@ -62,11 +66,14 @@ def check(text: str, source: str, *, max_depth: int = MAX_DEPTH, max_nodes: int 
                 if len(stack) >= max_depth:
                     raise YamlError(f'{source}: nested deeper than {max_depth} levels')
                 stack.append([event.anchor, 1])
+                if event.anchor is not None:
+                    open_anchors.add(event.anchor)
                 continue
             elif kind is yaml.MappingEndEvent or kind is yaml.SequenceEndEvent:
                 anchor, n = stack.pop()
                 if anchor is not None:
                     sizes[anchor] = n
+                    open_anchors.discard(anchor)
             else:
                 continue
             if stack:

@@ -4,8 +4,9 @@ Fast DDS's shared-memory transport keeps each segment ``/dev/shm/fastrtps_<id>``
 port ``fastrtps_port<n>``) beside a lock file ``<segment>_el`` that its owner holds with
 an exclusive ``flock`` for as long as it lives (RobustExclusiveLock in Fast DDS). A
 process killed with SIGKILL never removes them. A segment whose lock anyone can take has
-no owner left: it is what ``fastdds shm clean`` removes, and what :func:`clean` removes
-after a run.
+no owner left, and :func:`clean` removes it after a run. Only segments with such a lock
+file are judged: a port segment without one, and the semaphores beside the ports, are
+left (``fastdds shm clean`` is the tool for those).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import time
 from pathlib import Path
 
 SHM_DIR = Path('/dev/shm')
-PREFIX = 'fastrtps_'
+PREFIXES = ('fastrtps_', 'fastdds_')    # Fast DDS 2, Fast DDS 3
 LOCK_SUFFIX = '_el'
 
 
@@ -27,7 +28,7 @@ def clean(directory: Path = SHM_DIR, *, min_age: float = 1.0) -> list[str]:
     removed = []
     try:
         locks = sorted(p for p in directory.iterdir()
-                       if p.name.startswith(PREFIX) and p.name.endswith(LOCK_SUFFIX))
+                       if p.name.startswith(PREFIXES) and p.name.endswith(LOCK_SUFFIX))
     except OSError:
         return removed
     now = time.time()
@@ -49,7 +50,7 @@ def clean(directory: Path = SHM_DIR, *, min_age: float = 1.0) -> list[str]:
                 try:
                     path.unlink()
                     removed.append(path.name)
-                except FileNotFoundError:
+                except OSError:      # gone already, or another user's
                     pass
         finally:
             os.close(fd)

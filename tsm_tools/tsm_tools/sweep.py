@@ -30,7 +30,7 @@ from tsm_model import loop
 
 from tsm_tools.cli import CliError, positive_int, run
 from tsm_tools.scenarios import ScenarioError
-from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, Trial, read
+from tsm_tools.sweep_spec import Job, SpecError, SweepSpec, Trial, read, read_text as read_spec_text
 
 PROG = 'tsm-sweep'
 # Beside the parts; a leading '_' keeps them out of a Parquet dataset reader's way.
@@ -166,7 +166,11 @@ def prepare(out: Path, spec: SweepSpec, resume: bool, *, create: bool = True) ->
     if resume:
         if not stored.is_file():
             raise CliError(f'--resume: {out} holds no sweep ({SPEC_FILE} missing)')
-        if stored.read_text() != spec.text:
+        try:
+            same = read_spec_text(stored) == spec.text
+        except SpecError as exc:
+            raise CliError(f'--resume: {exc}') from None
+        if not same:
             raise CliError(f'--resume: {out} was made by another spec (its {SPEC_FILE} differs)')
         if resolved.is_file() and json.loads(resolved.read_text()) != spec.resolved():
             raise CliError(f'--resume: a file the spec names (its scenario or a controller\'s params file) '

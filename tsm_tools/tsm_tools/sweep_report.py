@@ -49,7 +49,8 @@ def report(results: Path, *, x: str | None = None, y: str | None = None, metric:
         f = results / SPEC_FILE
         if not f.is_file():
             raise SpecError(f'{SPEC_FILE} missing: not a tsm-sweep results directory')
-        spec = parse(f.read_text(), source=str(f), base_dir=None, check=False)
+        from tsm_tools.sweep_spec import read_text
+        spec = parse(read_text(f), source=str(f), base_dir=None, check=False)
     except SpecError as exc:
         raise CliError(f'{results}: {exc}') from None
     bases = _bases(results)

@@ -207,9 +207,11 @@ def params_text(spec: TuneSpec, study) -> str:
         raise CliError(f'study {study.study_name!r}: no gain set of the ranges kept every configuration ok '
                        f'and within max_clipped; widen the ranges or run more trials')
     best = min(finished, key=lambda t: t.value)
-    values = {**spec.fixed, **{k: round_gain(v) for k, v in best.params.items()}}
+    bounds = {g.name: (g.low, g.high) for g in spec.gains}
+    values = {**spec.fixed, **{k: min(max(round_gain(v), bounds[k][0]), bounds[k][1]) if k in bounds
+                               else round_gain(v) for k, v in best.params.items()}}
     head = (f'# tsm-tune: study {study.study_name!r}, best of {len(_finished(study))} trials (trial {best.number}):\n'
-            f'# {spec.objective} encoder MSE {best.value:.6g} rad² over {len(spec.configurations.points) * len(spec.configurations.seeds)} '
+            f'# {spec.objective} encoder MSE {best.value:.6g} rad² (its gains unrounded) over {len(spec.configurations.points) * len(spec.configurations.seeds)} '
             f'configurations of {spec.configurations.scenario}\n')
     return head + yaml.safe_dump({'tsm_controller': {'ros__parameters': _nested(values)}}, sort_keys=False)
 
