@@ -59,9 +59,16 @@ def main() -> int:
     encode = Signer(key).joint_state
 
     deadline = time.monotonic() + 120
-    # The README's handshake: the loop's three announcements, then every reader of the
-    # encoders (estimator, controller, recorder) matched and the controller's commands seen.
-    while not (heard >= {c.ESTIMATOR, c.CONTROLLER, c.RECORDER} and enc_pub.get_subscription_count() >= 3
+    # The README's handshake: the loop's three announcements, then the encoders read by
+    # each of the loop's nodes by name (any other reader does not count) and the
+    # controller's commands seen.
+    loop = {c.NODE_NAMES[r] for r in (c.ESTIMATOR, c.CONTROLLER, c.RECORDER)}
+    topic = enc_pub.topic_name
+
+    def readers() -> set[str]:
+        return {i.node_name for i in node.get_subscriptions_info_by_topic(topic)}
+
+    while not (heard >= {c.ESTIMATOR, c.CONTROLLER, c.RECORDER} and readers() >= loop
                and cmd_sub.get_publisher_count() >= 1):
         if time.monotonic() > deadline:
             print('rig: the loop never announced itself', file=sys.stderr)
