@@ -186,7 +186,6 @@ def gate_node(tmp_path, monkeypatch):
 def test_the_ready_gate_keeps_only_its_peers_tagged_words(gate_node):
     """What a node hears on /tsm/ready is a peer role or nothing: a flood of words grows no
     table, an untagged or foreign-tagged role announces nobody in a signed run."""
-    from std_msgs.msg import String
     from tsm_msgs_py.node_params import Peers
     from tsm_msgs_py.ready import ReadyGate
     node, key = gate_node
@@ -194,13 +193,13 @@ def test_the_ready_gate_keeps_only_its_peers_tagged_words(gate_node):
     gate = ReadyGate(node, c.CONTROLLER, Peers((c.PLANT, c.ESTIMATOR, c.CONTROLLER)),
                      on_run_end=lambda: ended.append(1))
     for i in range(20_000):
-        gate._heard(String(data=f'estimator-{i}'))
+        gate._take(f'estimator-{i}')
     other = trust.tagged_text(bytes.fromhex(trust.new_key()), c.READY, c.PLANT)
     for word in (c.PLANT, other, c.RUN_FINISHED, f'{c.RUN_FINISHED}:{other.split(":")[1]}'):
-        gate._heard(String(data=word))
+        gate._take(word)
     assert gate.heard == set() and gate.refused == 20_004 and not ended
-    gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT)))
-    gate._heard(String(data=trust.tagged_text(bytes.fromhex(key), c.READY, c.RUN_FINISHED)))
+    gate._take(trust.tagged_text(bytes.fromhex(key), c.READY, c.PLANT))
+    gate._take(trust.tagged_text(bytes.fromhex(key), c.READY, c.RUN_FINISHED))
     assert gate.heard == {c.PLANT} and ended == [1]
     assert c.ready_role(trust.tagged_text(bytes.fromhex(key), c.READY, c.ESTIMATOR)) == c.ESTIMATOR
     assert c.ready_role('estimator-3') is None and c.ready_role(c.RUN_FINISHED) is None

@@ -78,13 +78,15 @@ class ReadyGate:
     def _heard_raw(self, raw: bytes) -> None:
         word = self._raw.get(raw)
         if word is not None:
-            self._heard(String(data=word))
+            self._take(word)
         elif len(raw) in self._sizes:      # the bytes of another serializer: read them
             from rclpy.serialization import deserialize_message
             try:
-                self._heard(deserialize_message(raw, String))
+                word = deserialize_message(raw, String).data
             except Exception:
                 self._refuse()
+                return
+            self._take(word)
         else:
             self._refuse()
 
@@ -94,8 +96,8 @@ class ReadyGate:
             self.node.get_logger().warning(f'refused a word on {contract.READY} that is no peer of '
                                            "this run's; further ones are counted")
 
-    def _heard(self, msg: String) -> None:
-        word = msg.data
+    def _take(self, word: str) -> None:
+        """Act on one word heard: a peer's announcement, the plant's end of the run, or nothing."""
         role = self._words.get(word)
         if role is not None:
             self.heard.add(role)

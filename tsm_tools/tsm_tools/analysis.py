@@ -85,19 +85,20 @@ def analyze_bag(bag: Path, *, estimators: Sequence[str] = ()) -> BagReport:
         if meta.get('mode') == 'realtime':
             late = int(state.column('position', 'late_commands')[-1])
     period_ns = int(round(period * 1e9))
+    samples = int(data['t'].size)
+    duration = round(samples * period, 9)
     encoder_stamps = distinct(scanned.topic_parts(c.ENCODERS))
-    said = _complete(meta, int(data['t'].size), period)
+    said = _complete(meta, samples, period)
     # An interrupted run is judged up to the plant's last sample: a gap before it is still a gap.
     until = int(encoder_stamps[-1]) + period_ns if said is False and encoder_stamps.size else None
     missing = missing_samples(scanned, meta, period_ns, until_ns=until)
-    left_out = max(0, int(encoder_stamps.size) - int(data['t'].size))
-    problems = run_problems(said, missing, left_out, faults, meta.get('mode'),
-                            recorded=(int(data['t'].size), round(data['t'].size * period, 9)))
+    left_out = max(0, int(encoder_stamps.size) - samples)
+    problems = run_problems(said, missing, left_out, faults, meta.get('mode'), recorded=(samples, duration))
     report = BagReport(
         bag=str(bag), scenario=meta.get('scenario', '?'), controller=meta.get('controller', '?'),
         estimator=meta.get('estimator', '?'), seed=_seed(meta.get('seed')), mode=meta.get('mode', '?'),
-        parameter_digest=meta.get('parameter_digest', '?'), samples=int(data['t'].size),
-        duration_s=round(data['t'].size * period, 9), mse_encoder=mse(data['y_enc'], data['y_r']),
+        parameter_digest=meta.get('parameter_digest', '?'), samples=samples,
+        duration_s=duration, mse_encoder=mse(data['y_enc'], data['y_r']),
         mse_truth=mse(data['y'], data['y_r']), rmse_encoder=float(np.sqrt(np.mean(err_enc ** 2))),
         max_abs_error=float(np.max(np.abs(err_enc))),
         rms_torque=float(np.sqrt(np.mean(cmd.column('effort', 'actuator') ** 2))),

@@ -133,9 +133,9 @@ def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
     A bag folder is the files its metadata.yaml lists (``relative_file_paths``): an .mcap
     beside them (a file of another run dropped in) is refused, never read into the result.
     Without metadata.yaml (a recorder killed before it closed the bag) the folder must
-    hold exactly one .mcap file. ``damaged_metadata`` (recovery) takes what is there: a
-    metadata.yaml that cannot be read counts as none, and then every .mcap file of the
-    folder is read; a listed file that is missing is passed over.
+    hold exactly one .mcap file (the recorder writes one), or nothing could tell the
+    bag's from a stray one. ``damaged_metadata`` (recovery): a metadata.yaml that cannot
+    be read counts as none, and a listed file that is missing is passed over.
     """
     bag = Path(bag)
     if not bag.exists():
@@ -154,7 +154,7 @@ def mcap_files(bag: Path, *, damaged_metadata: bool = False) -> list[Path]:
     if listed is None:
         if not found:
             raise BagError(f'{bag}: not a bag (no .mcap file in it)')
-        if len(found) > 1 and not damaged_metadata:
+        if len(found) > 1:
             raise BagError(f'{bag}: {len(found)} .mcap files and no metadata.yaml to say which are the bag\'s '
                            f'({", ".join(p.name for p in found)})')
         files = found

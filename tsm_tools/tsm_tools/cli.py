@@ -36,6 +36,15 @@ def run(prog: str, body: Callable[[], int], *errors: type[BaseException]) -> int
         return 1
 
 
+def checked(what: str, check: Callable[[], object]) -> None:
+    """Run a check that raises ValueError (run_config's), its error worded after the
+    argument ``what`` as a one-line CliError."""
+    try:
+        check()
+    except ValueError as exc:
+        raise CliError(f'{what} {exc}') from None
+
+
 def check_range(name: str, value: float, low: float, high: float, *, low_open: bool = False) -> float:
     """``value`` of the argument ``name`` if it is finite and within [low, high] ((low, high]
     with ``low_open``), else a one-line CliError; checked before any work starts."""

@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 
 from tsm_msgs_py.params import ParameterError
-from tsm_tools.cli import CliError, run
+from tsm_tools.cli import checked, run
 from tsm_tools.run_config import check_duration
 from tsm_tools.scenarios import Scenario, ScenarioError, load
 from tsm_tools.simulator import TrialResult, simulate_batch, trial_cost
@@ -206,10 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     def body() -> int:
-        try:
-            check_duration(args.duration, load('rig-experiment').plant.period)
-        except ValueError as exc:
-            raise CliError(f'--duration {exc}') from None
+        checked('--duration', lambda: check_duration(args.duration, load('rig-experiment').plant.period))
         c = compare(args.duration)
         if args.plot:
             print(f'wrote {plot(c, args.plot)}', file=sys.stderr)

@@ -24,6 +24,7 @@ from typing import IO
 from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.contract import PARENT_ENV
+from tsm_plant.run_params import PlantRunParams
 from tsm_tools import shm
 from tsm_tools.analysis import analyze_bag
 from tsm_tools.cli import CliError
@@ -305,7 +306,8 @@ def run_graph(scenario: Scenario, *, duration: float, mode: str, bag: Path,
         if external:
             failed, stalled = _watch_external(graph, bar, duration, start_timeout, grace, t_start, namespace)
         else:
-            timeout = float(config.sections()['tsm_plant'].get('command_timeout', 1.0))
+            timeout = float(config.sections()['tsm_plant'].get('command_timeout',
+                                                               PlantRunParams().command_timeout))
             failed, stalled = _watch_simulated(graph, bar, bag, scenario.plant.period, start_timeout, grace,
                                                t_start, stall=max(stall, STALL_TIMEOUTS * timeout),
                                                timeout_s=timeout)

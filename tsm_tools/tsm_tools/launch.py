@@ -18,7 +18,7 @@ from tsm_msgs_py import contract as c
 from tsm_msgs_py import trust
 from tsm_msgs_py.params import ParameterError
 from tsm_tools.bag import BagError
-from tsm_tools.cli import MAX_WAIT, CliError, check_range, fail
+from tsm_tools.cli import MAX_WAIT, CliError, check_range, checked, fail
 from tsm_tools.domains import DOMAIN_ID_MAX
 from tsm_tools.graph_runner import STALL, STALL_TIMEOUTS, STOP, Interrupted, RunFailed, RunResult, run_graph
 from tsm_tools.run_config import (
@@ -69,29 +69,21 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _checked(what: str, check) -> None:
-    """A run_config check, its error worded after the argument."""
-    try:
-        check()
-    except ValueError as exc:
-        raise CliError(f'{what} {exc}') from None
-
-
 def check_arguments(args: argparse.Namespace) -> tuple[float, list[tuple[Scenario, Path]]]:
     """Every argument checked before a process starts: the duration, and each run's
     scenario (seeded) and bag."""
     if args.duration is not None:      # against the shortest period before the scenario is read
-        _checked('--duration', lambda: check_duration(args.duration, 0.0))
+        checked('--duration', lambda: check_duration(args.duration, 0.0))
     if args.trials < 1:
         raise CliError(f'--trials must be >= 1 (got {args.trials})')
     if args.seed is not None:
-        _checked('--seed', lambda: check_seed(args.seed))
+        checked('--seed', lambda: check_seed(args.seed))
     if args.domain_id is not None and not 0 <= args.domain_id <= DOMAIN_ID_MAX:
         raise CliError(f'--domain-id must be between 0 and {DOMAIN_ID_MAX} (got {args.domain_id})')
     external = args.plant == 'external'
     args.mode = args.mode or ('realtime' if external else 'lockstep')
     roles = LOOP_ROLES if external else c.ROLES
-    _checked('--plant external' if external else '--mode', lambda: check_mode(args.mode, roles))
+    checked('--plant external' if external else '--mode', lambda: check_mode(args.mode, roles))
     try:
         args.namespace = c.check_namespace(args.namespace)
     except ValueError as exc:
@@ -108,7 +100,7 @@ def check_arguments(args: argparse.Namespace) -> tuple[float, list[tuple[Scenari
     if first + args.trials - 1 > SEED_MAX:
         raise CliError(f'--seed {first} with --trials {args.trials} runs past the largest seed {SEED_MAX}')
     duration = base.sim.duration if args.duration is None else args.duration
-    _checked('--duration', lambda: check_duration(duration, base.plant.period))
+    checked('--duration', lambda: check_duration(duration, base.plant.period))
     if external and args.trials > 1:
         raise CliError('--trials runs seeds of the simulated plant; with --plant external start one run '
                        'per run of the driver')

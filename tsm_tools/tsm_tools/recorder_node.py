@@ -201,7 +201,11 @@ class RecorderNode(TsmNode):
         signed = self.key is not None and topic in {t.name for t in c.TOPICS if t.type == c.JOINT_STATE}
         verify = trust.Tag(self.key, topic).verify if signed else None
         timed = topic in c.SAMPLE_TOPICS     # /clock too, in realtime runs where it is not expected
-        clocks, ordered = self.clocks, self.ordered
+        ordered = self.ordered
+        # The encoder samples tell the /clock match which stamps are the plant's (the
+        # /clock writer is made first: contract.TOPICS lists it first).
+        feed_clock = self.clocks.sample if topic == c.ENCODERS and self.clocks is not None else None
+        keeps_state = topic == c.PLANT_STATE
         planned = self.params.planned_samples
         period = final // (planned - 1) if final and planned > 1 else 0
 
@@ -222,15 +226,15 @@ class RecorderNode(TsmNode):
                 # Stamped past the run's last sample: not from this run's loop.
                 self.foreign += 1
                 return
-            if topic == c.ENCODERS and clocks is not None:
-                clocks.sample(stamp)
+            if feed_clock is not None:
+                feed_clock(stamp)
             record(stamp, raw)
 
         def record(stamp: int, raw: bytes) -> None:
             write(conn, stamp, raw)
             counts[topic] += 1
             self.last_message = time.monotonic()
-            if topic == c.PLANT_STATE:
+            if keeps_state:
                 self.last_plant_state = raw
             if not sample_topic:
                 return
@@ -296,9 +300,8 @@ class RecorderNode(TsmNode):
     def close(self) -> None:
         if not self.closed:
             self.closed = True
-            # Whether the run ended as planned: an interrupted one keeps its planned
-            # duration in duration_s, and says here what it holds (tsm-analyze flags it).
-            # run_complete: the run ended as planned; problems: what is not clean in it.
+            # run_complete: whether the run ended as planned (an interrupted one keeps its
+            # planned duration in duration_s); problems: what is not clean in it.
             self.writer.set_custom_data('run_complete', 'true' if self.complete else 'false')
             self.writer.set_custom_data('problems', json.dumps(self.problems()))
             held = self.held_ns

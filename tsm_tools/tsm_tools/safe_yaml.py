@@ -46,48 +46,43 @@ def read_text(path: Path, source: str | None = None, *, max_bytes: int = MAX_BYT
 
 
 def check(text: str, source: str, *, max_depth: int = MAX_DEPTH, max_nodes: int = MAX_NODES) -> None:
-    """Refuse ``text`` if it nests deeper than ``max_depth`` or its aliases expand it past
-    ``max_nodes``. Syntax errors are left to the loader, which words them."""
+    """Refuse ``text`` if it nests deeper than ``max_depth``, its aliases expand it past
+    ``max_nodes``, or an alias refers to a collection it is inside. Syntax errors are
+    left to the loader, which words them."""
     sizes: dict[str, int] = {}          # anchor -> expanded node count
-    stack: list[list] = []              # open collections: [anchor, node count so far]
+    stack: list[list] = [[None, 0]]     # the stream, then each open collection: [anchor, nodes so far]
     open_anchors: set[str] = set()      # anchors of collections not yet closed
-    total = 0
     try:
         for event in yaml.parse(text, Loader=_PARSER):
             kind = type(event)
-            if kind is yaml.AliasEvent and event.anchor in open_anchors:
-                raise YamlError(f'{source}: an alias refers to a collection it is inside (*{event.anchor}): '
-                                'the document would be infinite')
-            if kind is yaml.ScalarEvent or kind is yaml.AliasEvent:
-                n = 1 if kind is yaml.ScalarEvent else sizes.get(event.anchor, 1)
-                if kind is yaml.ScalarEvent and event.anchor is not None:
-                    sizes[event.anchor] = 1
-            elif kind is yaml.MappingStartEvent or kind is yaml.SequenceStartEvent:
-                if len(stack) >= max_depth:
+            if kind is yaml.MappingStartEvent or kind is yaml.SequenceStartEvent:
+                if len(stack) > max_depth:
                     raise YamlError(f'{source}: nested deeper than {max_depth} levels')
                 stack.append([event.anchor, 1])
                 if event.anchor is not None:
                     open_anchors.add(event.anchor)
                 continue
-            elif kind is yaml.MappingEndEvent or kind is yaml.SequenceEndEvent:
+            if kind is yaml.MappingEndEvent or kind is yaml.SequenceEndEvent:
                 anchor, n = stack.pop()
                 if anchor is not None:
                     sizes[anchor] = n
                     open_anchors.discard(anchor)
+            elif kind is yaml.AliasEvent:
+                if event.anchor in open_anchors:
+                    raise YamlError(f'{source}: an alias refers to a collection it is inside '
+                                    f'(*{event.anchor}): the document would be infinite')
+                n = sizes.get(event.anchor, 1)
+            elif kind is yaml.ScalarEvent:
+                n = 1
+                if event.anchor is not None:
+                    sizes[event.anchor] = 1
             else:
                 continue
-            if stack:
-                stack[-1][1] += n
-                if stack[-1][1] > max_nodes:
-                    break
-            else:
-                total += n
-            if total > max_nodes:
-                break
+            stack[-1][1] += n
+            if stack[-1][1] > max_nodes:
+                raise YamlError(f'{source}: its aliases expand it past {max_nodes} nodes')
     except yaml.YAMLError:
         return
-    if total > max_nodes or (stack and stack[-1][1] > max_nodes):
-        raise YamlError(f'{source}: its aliases expand it past {max_nodes} nodes')
 
 
 def load(text: str, source: str, *, loader: type = _PARSER, max_depth: int = MAX_DEPTH,

@@ -12,7 +12,7 @@ from tsm_model.engine import ENGINES
 from tsm_msgs_py.params import ParameterError
 from tsm_plant.plant import PlantFault
 from tsm_model.loop import N_COLUMNS
-from tsm_tools.cli import CliError, run
+from tsm_tools.cli import CliError, checked, run
 from tsm_tools.run_config import check_duration
 from tsm_tools.scenarios import ScenarioError, available, load
 from tsm_tools.simulator import SimResult, simulate
@@ -52,10 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> int:
         scenario = load(args.scenario, overrides=args.params)
         if args.duration is not None:
-            try:
-                check_duration(args.duration, scenario.plant.period)
-            except ValueError as exc:
-                raise CliError(f'--duration {exc}') from None
+            checked('--duration', lambda: check_duration(args.duration, scenario.plant.period))
         duration = scenario.sim.duration if args.duration is None else args.duration
         longest = SERIES_MAX_BYTES // (N_COLUMNS * 8) * scenario.plant.period
         if duration > longest:
