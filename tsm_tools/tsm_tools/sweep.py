@@ -261,7 +261,11 @@ def _local(n: int):
     from distributed import LocalCluster
     return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1',
                         # its HTTP server (health, metrics) on a free localhost port
-                        dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
+                        dashboard_address='127.0.0.1:0',
+                        # A worker whose scheduler closed first (Ctrl+C) logs its failed
+                        # heartbeat as an ERROR with a traceback; a task's own error reaches
+                        # the client through its future, so the workers' log says nothing more.
+                        silence_logs=logging.CRITICAL)
 
 
 def execute(spec: SweepSpec, out: Path, client, *, progress: bool = True,
