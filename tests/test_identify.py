@@ -22,7 +22,7 @@ from tsm_model import replay
 from tsm_model.engine import python
 from tsm_plant.plant import TsmPlant
 from tsm_tools import scenarios
-from tsm_tools.studies import identify, identify_check as ic, identify_cli
+from tsm_tools.studies import identify, identify_check as ic, identify_cli, rig_data
 from tsm_tools.studies.simulator import run_trial
 
 README = Path(__file__).resolve().parents[1] / 'docs' / 'rig-plant.md'     # the README's identification page
@@ -93,6 +93,26 @@ def test_the_joint_alone_follows_the_joint_under_its_tensions():
     count = 2 * math.pi / (4 * 3600)
     assert np.sqrt(np.mean((y - out[:, 1]) ** 2)) < 2 * count
     assert np.ptp(out[:, 1]) > 0.5          # and the joint moved
+
+
+@pytest.mark.parametrize('noise', [0.3, 0.8])
+def test_the_read_head_noise_comes_from_the_residuals_white_part(noise, tmp_path):
+    """The encoders' noise from a bag of the default rig with ``noise`` counts of read-head
+    noise: within 5 % at the true plant, and still within 5 % when the joint's inertia is
+    10 % off (a model error ten times the noise in RMS), where the residuals' RMS would read
+    it tenfold."""
+    values = {'sensors.encoder_noise': noise}
+    bag = ic.record(tmp_path / 'noisy', values, seed=4)
+    base = scenarios.load(ic.BASE).plant
+    problem = identify.Problem(base, [rig_data.read(bag, base.period)], {})
+    true: dict[str, float] = {}                       # the base plant's values: the bag's but its noise
+    wrong = {'joint.m': base.joint.m * 1.1}
+    for plant in (true, wrong):
+        got, (low, high) = identify.encoder_noise(problem, plant)
+        assert abs(got / noise - 1.0) < 0.05 and low <= high, (plant is wrong, got, low, high)
+    error = problem.simulate(wrong, problem.data[0])[:, replay.O_Y] - problem.measured[0][:, replay.O_Y]
+    rms = math.sqrt(max(0.0, float(np.mean(error ** 2)) - problem.resolution ** 2 / 12)) / problem.resolution
+    assert rms > 10 * noise
 
 
 def test_fix_names_and_values_are_checked():
@@ -241,7 +261,8 @@ def test_hidden_draws_are_identified_and_predict_closed_loop_runs():
     """docs/identification.md's check: 20 plants drawn from the documented ranges, identified
     from their bags alone. The five goal parameters within 10 % (median) on all, and within
     25 % on every fit the tool does not flag as poor; the median MSE predictions within
-    25 %; the README's table and the draws its text names are this run's."""
+    25 %, and every one of them there with the motor's two datasheet values given; the
+    README's table and the figures and draws its text names are this run's."""
     result = ic.check(20, workers=2)
     assert result['identified'] == 20
     assert all('the joint moved' in r['refused'] for r in result['results'] if 'refused' in r)
@@ -256,10 +277,33 @@ def test_hidden_draws_are_identified_and_predict_closed_loop_runs():
     poor = sorted(i for i, r in fits.items() if r['poor_fit'])
     assert poor == [7, 15, 21, 32, 38] and '(draws 21 and 38)' in text and '(draws 7 and 32)' in text
     assert 'a pretension of 12 N (draw 15)' in text
-    draw_18 = fits[18]
-    assert max(abs(draw_18['errors'][k]) for k in ic.GOALS) < 0.002
-    assert f"{abs(draw_18['predicted']['adaptive backstepping']['error']):.1%}" == '60.6%'
-    assert f"{result['refused']} of the {result['draws']} draws were refused" in ' '.join(text.split())
+    words = ' '.join(text.split())
+    assert f"{result['refused']} of the {result['draws']} draws were refused" in words
+
+    def pct(x: float) -> str:
+        return f'{abs(x):.1%}'.replace('%', ' %')
+    # The prose on the predictions: each figure it names is this run's.
+    good = [r for r in fits.values() if not r['poor_fit']]
+    medians = sorted(g['median'] for g in result['prediction'].values())
+    assert f'medians {pct(medians[0])[:-2]}–{pct(medians[-1])}' in words
+    worst = {label: g['worst_good'] for label, g in result['prediction'].items()}
+    assert (f"the adaptive law's worst is {pct(worst['adaptive backstepping'])} and the PID's "
+            f"{pct(worst['PID, latency-tuned'])} (goal met), the cascade's {pct(worst['cascade, latency-tuned'])} "
+            f"(draw 6; not met)") in words
+    cascade = 'cascade, latency-tuned'
+    assert max(good, key=lambda r: abs(r['predicted'][cascade]['error']))['draw'] == 6
+    assert f"draw 6's cascade is predicted within {pct(fits[6]['datasheet_given'][cascade]['error'])}" in words
+    given = result['prediction_given']
+    assert all(g['worst_good'] <= 0.25 for g in given.values()), given
+    assert '(the second block: ' + ', '.join(pct(g['worst_good']) for g in given.values()) + ')' in words
+    fitted = [u.name for u in identify.UNKNOWNS if u.fitted]
+    off = max(fitted, key=lambda k: abs(fits[31]['errors'][k]))
+    moved = pct(fits[31]['datasheet_given'][cascade]['error'])
+    assert off.startswith('motor.') and (f"the fitted values' errors (at most {pct(fits[31]['errors'][off])}, the "
+                                         f"motor's friction) move it by {moved}") in words
+    lo, hi = (f'{x:+.3f}'.replace('-', '−') for x in result['noise_off'])
+    method = ' '.join((README.parent / 'identification.md').read_text().split())
+    assert f'comes out {lo} to {hi} counts off the draw' in words and f'comes out {lo} to {hi} counts off' in method
 
 
 def _on_the_rig(scenario: str, seconds: float, bag: Path, values: Path, params: Path | None = None) -> dict:

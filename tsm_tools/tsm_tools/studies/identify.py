@@ -23,7 +23,7 @@ period, the pulleys, the motor's datasheet values, the command latency), and the
    quantization Δx/√12, a loadcell's noise estimated from the data). Steps 3 and 4 run
    ROUNDS times, each from the best optimum so far with another seed, and up to
    MAX_ROUNDS while the fit is poor (:data:`POOR_FIT`); the best is kept. The encoders'
-   read-head noise then follows from the residuals (:func:`encoder_noise`).
+   read-head noise then follows from the white part of the residuals (:func:`encoder_noise`).
 5. **Intervals** from the Jacobian at the optimum, J over every unknown (the fitted ones
    and those held at the base value because they barely move an output):
    cov = s²·(JᵀJ)⁻¹, s² the residuals' variance, inflated by (1 + ρ)/(1 − ρ) for the
@@ -456,7 +456,7 @@ def identify(base: PlantParams, data: Sequence[RigData], *, held: dict[str, floa
     bands, loose, pairs, rms = intervals(problem, values, near)
     for name, value in problem.held.items():
         bands[name] = (value, value)
-    noise, noise_band = encoder_noise(problem, rms)
+    noise, noise_band = encoder_noise(problem, values)
     values[NOISE], bands[NOISE] = noise, noise_band
     return Identification(values={**{u.name: values[u.name] for u in UNKNOWNS}, NOISE: noise}, intervals=bands,
                           not_identified=loose, correlated=pairs, held=dict(problem.held),
@@ -464,12 +464,22 @@ def identify(base: PlantParams, data: Sequence[RigData], *, held: dict[str, floa
                           bags=[d.name for d in data], seconds=time.monotonic() - t0, steps=steps)
 
 
-def encoder_noise(problem: Problem, rms: dict[str, float]) -> tuple[float, tuple[float, float]]:
-    """The encoders' read-head noise [counts] from the whole plant's residuals: a reading's
-    error variance is Δx²/12 (quantization) plus the noise's; the two encoders' estimates
-    give its interval, their mean its value (at most the parameter's 10 counts)."""
+def encoder_noise(problem: Problem, values: dict[str, float]) -> tuple[float, tuple[float, float]]:
+    """The encoders' read-head noise [counts] from the white part of the whole plant's
+    residuals on the encoders. A white error w of variance σ² gives the second differences
+    Δ²w_k = w_k − 2·w_(k−1) + w_(k−2) a lag-one autocovariance of −4σ²; a smooth model
+    error (what the fit leaves) barely moves it, where it adds to the residuals' RMS. A
+    reading's error variance is Δx²/12 (quantization) plus the noise's; the two encoders'
+    estimates give its interval, their mean its value (at most the parameter's 10 counts)."""
     q = problem.resolution ** 2 / 12.0
-    each = [min(10.0, math.sqrt(max(0.0, rms[c] ** 2 - q)) / problem.resolution) for c in ('x', 'y')]
+    white: dict[int, list[float]] = {replay.O_X: [], replay.O_Y: []}
+    for d, m in zip(problem.data, problem.measured):
+        error = problem.simulate(values, d) - m
+        for channel, got in white.items():
+            second = np.diff(error[:, channel], 2)
+            second = second - second.mean()
+            got.append(-float(np.mean(second[1:] * second[:-1])) / 4.0)
+    each = [min(10.0, math.sqrt(max(0.0, float(np.mean(w)) - q)) / problem.resolution) for w in white.values()]
     return float(np.mean(each)), (min(each), max(each))
 
 

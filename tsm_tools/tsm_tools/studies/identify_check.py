@@ -115,6 +115,10 @@ PREDICTED = {                       # label: (scenario, controller parameter fil
     'cascade, latency-tuned': ('rig-experiment', 'cascade-latency-tuned.yaml'),
 }
 PREDICT_DURATION = 20.0
+# What the bags cannot fix (identify.UNKNOWNS' held ones) and a user reads off the motor's
+# and the amplifier's datasheets: the predictions again with the draw's values of these in
+# place of the base scenario's (the fit itself not rerun).
+DATASHEET = ('motor.viscous', 'motor.bandwidth')
 
 
 def true_value(values: Mapping[str, float], name: str, theta_0: float) -> float:
@@ -145,15 +149,18 @@ def _one(args: tuple[int, dict, str]) -> dict:
     errors = {k: ident.values[k] / true_value(values, k, theta_0) - 1.0 for k in names}
     covered = {k: ident.intervals[k][0] <= true_value(values, k, theta_0) <= ident.intervals[k][1] for k in names}
     noise = {'identified': ident.values[identify.NOISE], 'true': values['sensors.encoder_noise']}
-    predicted = {}
+    predicted, given = {}, {}
+    datasheet = {**ident.values, **{k: values[k] for k in DATASHEET}}
     for label, (scenario, gains) in PREDICTED.items():
         path = GAINS / gains if gains else None
         truth = prediction(scenario, values, SEED_BASE + i, params=path, duration=PREDICT_DURATION)
         mine = prediction(scenario, ident.values, SEED_BASE + i, params=path, duration=PREDICT_DURATION)
         predicted[label] = {'true_mse': truth, 'identified_mse': mine, 'error': mine / truth - 1.0}
+        told = prediction(scenario, datasheet, SEED_BASE + i, params=path, duration=PREDICT_DURATION)
+        given[label] = {'true_mse': truth, 'identified_mse': told, 'error': told / truth - 1.0}
     return {'draw': i, 'errors': errors, 'covered': covered, 'not_identified': ident.not_identified,
             'cost': ident.cost, 'poor_fit': ident.poor_fit, 'encoder_noise': noise, 'seconds': ident.seconds,
-            'predicted': predicted}
+            'predicted': predicted, 'datasheet_given': given}
 
 
 def screen(values: Mapping[str, float], i: int, folder: str) -> str | None:
@@ -196,12 +203,14 @@ def check(accepted: int = 20, seed: int = DRAW_SEED, workers: int = 2, limit: in
                         'worst': float(max(abs(r['errors'][k]) for r in fitted)),
                         'worst_good': float(max((abs(r['errors'][k]) for r in good), default=math.nan))}
                     for k in GOALS}
+    off = [r['encoder_noise']['identified'] - r['encoder_noise']['true'] for r in good]
+    out['noise_off'] = (min(off, default=math.nan), max(off, default=math.nan))    # counts, good fits
     out['coverage'] = {k: float(np.mean([r['covered'][k] for r in fitted])) for k in fitted[0]['errors']}
-    out['prediction'] = {label: {'median': float(np.median([abs(r['predicted'][label]['error']) for r in fitted])),
-                                 'worst': float(max(abs(r['predicted'][label]['error']) for r in fitted)),
-                                 'worst_good': float(max((abs(r['predicted'][label]['error']) for r in good),
-                                                         default=math.nan))}
-                         for label in PREDICTED}
+    for key, source in (('prediction', 'predicted'), ('prediction_given', 'datasheet_given')):
+        out[key] = {label: {'median': float(np.median([abs(r[source][label]['error']) for r in fitted])),
+                            'worst': float(max(abs(r[source][label]['error']) for r in fitted)),
+                            'worst_good': float(max((abs(r[source][label]['error']) for r in good), default=math.nan))}
+                    for label in PREDICTED}
     return out
 
 
@@ -217,8 +226,11 @@ def table(result: dict) -> list[str]:
                    f"{result['coverage'][k]:>16.0%}")
     out.append(f"{'closed-loop MSE predicted':26s}{'median |error|':>15s}{'worst |error|':>14s}"
                f"{f'worst of {good} not flagged':>24s}")
-    for label, g in result['prediction'].items():
-        out.append(f"{label:26s}{g['median']:>15.1%}{g['worst']:>14.1%}{g['worst_good']:>24.1%}")
+    for key in ('prediction', 'prediction_given'):
+        if key == 'prediction_given':
+            out.append(f"the same, {' and '.join(DATASHEET)} given (the datasheets' values):")
+        for label, g in result[key].items():
+            out.append(f"{label:26s}{g['median']:>15.1%}{g['worst']:>14.1%}{g['worst_good']:>24.1%}")
     return out
 
 
