@@ -26,11 +26,17 @@ lint: $(STAMP)
 # Each package's own tests (what `colcon test` runs) and the stack's in tests/.
 TESTS := tests $(foreach p,$(PKGS),$(wildcard $(p)/test))
 
+# Two workers, a test file each at a time (module fixtures stay one per file); then the
+# tests marked serial, alone (pytest.ini says which and why).
+PARALLEL := -n 2 --dist loadfile
+
 test: lint
-	$(VENV)/bin/pytest -q --durations=30 $(TESTS)
+	$(VENV)/bin/pytest -q $(PARALLEL) -m "not serial" --durations=30 $(TESTS)
+	$(VENV)/bin/pytest -q -m serial --durations=10 $(TESTS)
 
 test-quick: lint
-	$(VENV)/bin/pytest -q -m "not slow" $(TESTS)
+	$(VENV)/bin/pytest -q $(PARALLEL) -m "not slow and not serial" $(TESTS)
+	$(VENV)/bin/pytest -q -m "not slow and serial" $(TESTS)
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py

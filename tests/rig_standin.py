@@ -29,6 +29,7 @@ from tsm_msgs_py.diagnostics import EventLog
 from tsm_msgs_py.guard import InputGuard, Signer
 
 PERIOD = 0.01
+PATIENCE = 5.0                # [s], for a patient driver (drive)
 RESOLUTION = 2 * math.pi / (4 * 3600)         # the encoders' quadrature counts
 M, DAMPING, K_E, COULOMB = 0.0349, 0.0105, 0.4185, 0.004
 
@@ -56,11 +57,15 @@ def main() -> int:
     return drive(namespace, samples, measure, step)
 
 
-def drive(namespace: str, samples: int, measure, step, joint_encoder: str = c.CONTROL) -> int:
+def drive(namespace: str, samples: int, measure, step, joint_encoder: str = c.CONTROL,
+          patient: bool = False) -> int:
     """The driver: the README's handshake, then each period sample k's ``measure()``
     ((actuator, joint) readings [rad], (T_1, T_2) [N]) published, the commands taken in
     until the next tick, and ``step(u)`` with the newest one held. ``joint_encoder``
-    ``evaluation``: the joint's reading on tsm/joint_tracker, tsm/encoders the actuator's."""
+    ``evaluation``: the joint's reading on tsm/joint_tracker, tsm/encoders the actuator's.
+    ``patient``: past the tick, wait (up to PATIENCE) for the command answering sample k
+    before stepping, and count the next period from then: a simulated rig may pause, so
+    that what it records does not depend on how loaded the machine is (a real rig cannot)."""
     evaluation = joint_encoder == c.EVALUATION
     key = trust.load_key()
     rclpy.init()
@@ -107,7 +112,7 @@ def drive(namespace: str, samples: int, measure, step, joint_encoder: str = c.CO
             print('rig: the loop never announced itself', file=sys.stderr)
             return 1
         rclpy.spin_once(node, timeout_sec=0.05)
-    start = time.monotonic()
+    tick = time.monotonic()
     while state['k'] < samples:
         k = state['k']
         ns = c.sample_ns(k, PERIOD)
@@ -120,8 +125,14 @@ def drive(namespace: str, samples: int, measure, step, joint_encoder: str = c.CO
             enc_pub.publish(encode(c.ENCODERS, ns, c.ENCODER_NAMES, position=readings))
         load_pub.publish(encode(c.LOADCELLS, ns, c.LOADCELL_NAMES, effort=tensions))
         state['k'] = k + 1
-        while time.monotonic() < start + (k + 1) * PERIOD:    # commands come in meanwhile
-            rclpy.spin_once(node, timeout_sec=max(0.0, start + (k + 1) * PERIOD - time.monotonic()))
+        tick += PERIOD
+        while time.monotonic() < tick:    # commands come in meanwhile
+            rclpy.spin_once(node, timeout_sec=max(0.0, tick - time.monotonic()))
+        if patient and hold.ns != ns:
+            until = time.monotonic() + PATIENCE
+            while hold.ns != ns and time.monotonic() < until:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            tick = max(tick, time.monotonic())
         step(hold.torque().torque)
     node.destroy_node()
     rclpy.shutdown()

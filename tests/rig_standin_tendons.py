@@ -4,7 +4,8 @@ only the caller knows: tsm_plant's model class (tendons, sheath, motor, amplifie
 values of a JSON file, as a rig's physics that an identification must find. Each period it
 publishes sample k, takes the newest command in during the period and integrates the
 period with it (so the command answering sample k acts over [t_k, t_k+1): no latency in the
-plant's terms). Used by tests/test_identify.py.
+plant's terms). It waits for that command when it is late (``drive(patient=True)``), so its
+runs do not depend on the machine's load. Used by tests/test_identify.py.
 
     python tests/rig_standin_tendons.py NAMESPACE SAMPLES VALUES.json SEED [evaluation]
 
@@ -33,7 +34,7 @@ def main() -> int:
         return (m.actuator, m.joint), (m.tension_1, m.tension_2)
 
     use = sys.argv[5] if len(sys.argv) > 5 else 'control'
-    return drive(namespace, samples, measure, plant.step, use)
+    return drive(namespace, samples, measure, plant.step, use, patient=True)
 
 
 if __name__ == '__main__':

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from graph_helpers import (BIN, hold_node_then_stop, kill_node, node_pid, run_beside, run_until, shared_domain_env,
                            wait_for)
@@ -21,6 +22,9 @@ from tsm_tools.graph.graph_runner import run_graph
 from tsm_tools.scenarios import load
 
 HERE = Path(__file__).parent
+# Alone on the machine: it kills nodes and asserts that no Fast DDS segment is left in
+# /dev/shm, which another test's graph would hold meanwhile.
+pytestmark = pytest.mark.serial
 
 
 def diagnostics(bag: Path) -> list[tuple[int, str, int, str, dict]]:

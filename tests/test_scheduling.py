@@ -18,6 +18,8 @@ from tsm_tools.graph.domains import Domain
 from tsm_tools.scenarios import ScenarioError, load
 
 BIN = Path(sys.executable).parent
+# Alone on the machine: its nodes run SCHED_FIFO, above every other test's processes.
+pytestmark = pytest.mark.serial
 # Root without the two capabilities: mlockall meets RLIMIT_MEMLOCK, SCHED_FIFO is refused.
 UNPRIVILEGED = ['setpriv', '--bounding-set=-sys_nice,-ipc_lock']
 needs_setpriv = pytest.mark.skipif(shutil.which('setpriv') is None or os.geteuid() != 0,
