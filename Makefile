@@ -27,16 +27,17 @@ lint: $(STAMP)
 TESTS := tests $(foreach p,$(PKGS),$(wildcard $(p)/test))
 
 # Two workers, a test file each at a time (module fixtures stay one per file); then the
-# tests marked serial, alone (pytest.ini says which and why).
+# tests marked serial, alone (pytest.ini says which and why), in a pytest run of their
+# own, even when the parallel part failed; either fails the target.
 PARALLEL := -n 2 --dist loadfile
 
 test: lint
-	$(VENV)/bin/pytest -q $(PARALLEL) -m "not serial" --durations=30 $(TESTS)
-	$(VENV)/bin/pytest -q -m serial --durations=10 $(TESTS)
+	s=0; $(VENV)/bin/pytest -q $(PARALLEL) -m "not serial" --durations=30 $(TESTS) || s=1; \
+	  $(VENV)/bin/pytest -q -m serial --durations=10 $(TESTS) || s=1; exit $$s
 
 test-quick: lint
-	$(VENV)/bin/pytest -q $(PARALLEL) -m "not slow and not serial" $(TESTS)
-	$(VENV)/bin/pytest -q -m "not slow and serial" $(TESTS)
+	s=0; $(VENV)/bin/pytest -q $(PARALLEL) -m "not slow and not serial" $(TESTS) || s=1; \
+	  $(VENV)/bin/pytest -q -m "not slow and serial" $(TESTS) || s=1; exit $$s
 
 bench: $(STAMP)
 	$(PY) benchmarks/sim_speed.py

@@ -115,6 +115,31 @@ def test_the_read_head_noise_comes_from_the_residuals_white_part(noise, tmp_path
     assert rms > 10 * noise
 
 
+def _check_result(worst_m: float = 0.275, coverage: float = 0.65) -> dict:
+    goal = {'median': 0.001, 'worst': 0.11, 'worst_good': 0.007}
+    mse = {'median': 0.02, 'worst': 208.2, 'worst_good': 0.126}
+    return {'identified': 20, 'refused': 19, 'draws': 39, 'poor_fits': 5,
+            'goals': {k: {**goal, 'worst': worst_m} if k == 'joint.m' else goal for k in ic.GOALS},
+            'coverage': {k: coverage for k in ic.GOALS},
+            'prediction': {k: mse for k in ic.PREDICTED}, 'prediction_given': {k: mse for k in ic.PREDICTED}}
+
+
+def test_a_shown_table_matches_a_run_as_another_machine_moves_it():
+    """The check's table in the docs against a run: words and counts exact, each figure
+    within identify_check.same_figure (a point, or 15 % of itself; a coverage 10 points)."""
+    shown = ic.table(_check_result())
+    assert ic.table_differences(shown, _check_result(worst_m=0.277, coverage=0.70)) == []
+    assert ic.table_differences(shown, _check_result(worst_m=0.33)) == ['joint.m # # # #: shown 27.5 %, the run 33.0 %']
+    assert ic.table_differences(shown, _check_result(coverage=0.80)) == [
+        f'{k} # # # #: shown 65 %, the run 80 %' for k in ic.GOALS]
+    fewer = {**_check_result(), 'poor_fits': 4}
+    assert len(ic.table_differences(shown, fewer)) == 3     # the head line and both column heads
+    assert ic.table_differences(shown[:-1], fewer) == [f'{len(shown) - 1} lines shown, the run has {len(shown)}']
+    assert ic.figures_said("the PID's 3.8 % (goal met)", "the PID's {} (goal met)") == [3.8]
+    assert ic.figures_said("the PID's 3.8 % (goal not met)", "the PID's {} (goal met)") is None
+    assert ic.same_figure(2.2, 2.7) and not ic.same_figure(2.2, 3.3) and ic.same_figure(15.1, 13.5)
+
+
 def test_fix_names_and_values_are_checked():
     assert identify.parse_fix(['tsm_plant.joint.m=0.03', 'tendon.stiffness=3000']) == {
         'joint.m': 0.03, 'tendon.stiffness': 3000.0}

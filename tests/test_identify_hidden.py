@@ -4,6 +4,7 @@ the suite's longest test, so that `make test`'s parallel part runs it beside the
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -27,37 +28,63 @@ def test_hidden_draws_are_identified_and_predict_closed_loop_runs():
         assert g['median'] <= 0.10 and g['worst_good'] <= 0.25, (name, g)
     for label, g in result['prediction'].items():
         assert g['median'] <= 0.25, (label, g)
+    assert_the_pages_say(result)
+
+
+def assert_the_pages_say(result: dict) -> None:
+    """docs/rig-plant.md's table and prose, and docs/identification.md's noise range, are
+    ``result``'s (a check's), as another machine moves them."""
     text = README.read_text()
-    table = '\n'.join('    ' + line for line in ic.table(result))
-    assert table in text, table
+    shown = _shown_table(text, len(ic.table(result)))
+    assert ic.table_differences(shown, result) == [], '\n'.join(ic.table(result))
     fits = {r['draw']: r for r in result['results'] if 'errors' in r}
     poor = sorted(i for i, r in fits.items() if r['poor_fit'])
     assert poor == [7, 15, 21, 32, 38] and '(draws 21 and 38)' in text and '(draws 7 and 32)' in text
     assert 'a pretension of 12 N (draw 15)' in text
     words = ' '.join(text.split())
     assert f"{result['refused']} of the {result['draws']} draws were refused" in words
-
-    def pct(x: float) -> str:
-        return f'{abs(x):.1%}'.replace('%', ' %')
-    # The prose on the predictions: each figure it names is this run's.
+    # The prose on the predictions: each figure it names is this run's (as another machine
+    # moves it: identify_check.same_figure).
     good = [r for r in fits.values() if not r['poor_fit']]
     medians = sorted(g['median'] for g in result['prediction'].values())
-    assert f'medians {pct(medians[0])[:-2]}–{pct(medians[-1])}' in words
+    _says(words, 'medians {}–{};', medians[0], medians[-1])
     worst = {label: g['worst_good'] for label, g in result['prediction'].items()}
-    assert (f"the adaptive law's worst is {pct(worst['adaptive backstepping'])} and the PID's "
-            f"{pct(worst['PID, latency-tuned'])} (goal met), the cascade's {pct(worst['cascade, latency-tuned'])} "
-            f"(draw 6; not met)") in words
+    _says(words, "the adaptive law's worst is {} and the PID's {} (goal met), the cascade's {} (draw 6; not met)",
+          worst['adaptive backstepping'], worst['PID, latency-tuned'], worst['cascade, latency-tuned'])
     cascade = 'cascade, latency-tuned'
     assert max(good, key=lambda r: abs(r['predicted'][cascade]['error']))['draw'] == 6
-    assert f"draw 6's cascade is predicted within {pct(fits[6]['datasheet_given'][cascade]['error'])}" in words
+    _says(words, "draw 6's cascade is predicted within {},", fits[6]['datasheet_given'][cascade]['error'])
     given = result['prediction_given']
     assert all(g['worst_good'] <= 0.25 for g in given.values()), given
-    assert '(the second block: ' + ', '.join(pct(g['worst_good']) for g in given.values()) + ')' in words
+    _says(words, '(the second block: {}, {}, {})', *(g['worst_good'] for g in given.values()))
     fitted = [u.name for u in identify.UNKNOWNS if u.fitted]
     off = max(fitted, key=lambda k: abs(fits[31]['errors'][k]))
-    moved = pct(fits[31]['datasheet_given'][cascade]['error'])
-    assert off.startswith('motor.') and (f"the fitted values' errors (at most {pct(fits[31]['errors'][off])}, the "
-                                         f"motor's friction) move it by {moved}") in words
-    lo, hi = (f'{x:+.3f}'.replace('-', '−') for x in result['noise_off'])
+    assert off.startswith('motor.'), off
+    _says(words, "the fitted values' errors (at most {}, the motor's friction) move it by {}.",
+          fits[31]['errors'][off], fits[31]['datasheet_given'][cascade]['error'])
     method = ' '.join((README.parent / 'identification.md').read_text().split())
-    assert f'comes out {lo} to {hi} counts off the draw' in words and f'comes out {lo} to {hi} counts off' in method
+    for said in (words, method):
+        found = re.search(r'comes out ([−+]\d\.\d+) to ([−+]\d\.\d+) counts off', said)
+        assert found, 'the noise estimate\'s range is not said'
+        shown = [float(x.replace('−', '-')) for x in found.groups()]
+        assert all(abs(x - y) <= NOISE_SAME for x, y in zip(shown, result['noise_off'])), (shown, result['noise_off'])
+
+
+# Counts: the noise estimate's range as another machine moves it (identify_check.SAME_*).
+NOISE_SAME = 0.01
+
+
+def _shown_table(text: str, n: int) -> list[str]:
+    """The check's table as the page shows it (its n lines, the indent off)."""
+    lines = text.splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith('    ') and 'hidden draws identified' in line)
+    return [line[4:] for line in lines[first:first + n]]
+
+
+def _says(words: str, template: str, *errors: float) -> None:
+    """The page says ``template`` with these relative errors as its figures, each as
+    another machine moves it (identify_check.same_figure)."""
+    said = ic.figures_said(words, template)
+    assert said is not None, f'the page does not say {template!r}'
+    run = [abs(e) * 100 for e in errors]
+    assert all(ic.same_figure(x, y) for x, y in zip(said, run)), (template, said, run)

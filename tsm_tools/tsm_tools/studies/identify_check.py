@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -233,6 +234,59 @@ def table(result: dict) -> list[str]:
             out.append(f"{label:26s}{g['median']:>15.1%}{g['worst']:>14.1%}{g['worst_good']:>24.1%}")
     return out
 
+
+# Another machine of the same kind moves the fits' last digits (the CPU's BLAS and LAPACK
+# kernels sum in another order, and a least-squares path amplifies that), and a poor fit's
+# more: seen between two machines, a median by 0.5 points, a poor fit's worst by 1.6 points
+# (15.1 % against 13.5 %), an interval's coverage by one draw in 20. A shown figure is this
+# run's when within SAME_POINTS percentage points or SAME_SHARE of itself, whichever is
+# larger; a coverage within SAME_COVERAGE points; words and counts alike.
+SAME_POINTS = 1.0
+SAME_SHARE = 0.15
+SAME_COVERAGE = 10.0
+_FIGURE = r'(\d+(?:\.\d+)?) ?%'
+
+
+def same_figure(shown: float, run: float, *, coverage: bool = False) -> bool:
+    """Whether a figure shown [%] is this run's [%], as another machine moves it (SAME_*)."""
+    if coverage:
+        return abs(shown - run) <= SAME_COVERAGE
+    return abs(shown - run) <= max(SAME_POINTS, SAME_SHARE * abs(shown))
+
+
+def _split(line: str) -> tuple[str, list[str]]:
+    """A line's words (the figures cut out, white space as one) and its figures as written."""
+    figures = re.findall(_FIGURE, line)
+    return ' '.join(re.sub(_FIGURE, '#', line).split()), figures
+
+
+def table_differences(shown: Sequence[str], result: dict) -> list[str]:
+    """Where the table ``shown`` (as the docs hold it) is not ``result``'s :func:`table`: the
+    same words and counts, each figure within :func:`same_figure` (a figure with no decimals
+    is a coverage). One line each; [] when it matches."""
+    run = table(result)
+    if len(shown) != len(run):
+        return [f'{len(shown)} lines shown, the run has {len(run)}']
+    out = []
+    for a, b in zip(shown, run):
+        (words_a, figs_a), (words_b, figs_b) = _split(a), _split(b)
+        if words_a != words_b or len(figs_a) != len(figs_b):
+            out.append(f'shown {a.strip()!r}, the run {b.strip()!r}')
+            continue
+        for x, y in zip(figs_a, figs_b):
+            if not same_figure(float(x), float(y), coverage='.' not in x):
+                out.append(f'{words_a}: shown {x} %, the run {y} %')
+    return out
+
+
+def figures_said(text: str, template: str) -> list[float] | None:
+    """The figures [%] where ``text`` says ``template`` ("... {} ...": each {} a figure
+    such as 12.6 % or 0.7 before a range's dash, white space as one), or None where it
+    does not say it."""
+    figure = r'(\d+(?:\.\d+)?)(?: ?%)?'
+    pattern = r'\s+'.join(figure.join(re.escape(w) for w in part.split('{}')) for part in template.split())
+    found = re.search(pattern, text)
+    return None if found is None else [float(x) for x in found.groups()]
 
 if __name__ == '__main__':
     import argparse
