@@ -42,6 +42,10 @@ def assert_the_pages_say(result: dict) -> None:
     assert poor == [7, 15, 21, 32, 38] and '(draws 21 and 38)' in text and '(draws 7 and 32)' in text
     assert 'a pretension of 12 N (draw 15)' in text
     words = ' '.join(text.split())
+    # The poor fits are the search's: at the drawn values their cost is a good fit's.
+    _says(words, 'At the values drawn these five bags cost {}–{}, where the 15 good fits end at {}–{}:',
+          *result['poor_cost_at_truth'], *result['cost_good'], percent=False)
+    assert result['poor_cost_at_truth'][1] < identify.POOR_FIT, result['poor_cost_at_truth']
     assert f"{result['refused']} of the {result['draws']} draws were refused" in words
     # The prose on the predictions: each figure it names is this run's (as another machine
     # moves it: identify_check.same_figure).
@@ -81,10 +85,10 @@ def _shown_table(text: str, n: int) -> list[str]:
     return [line[4:] for line in lines[first:first + n]]
 
 
-def _says(words: str, template: str, *errors: float) -> None:
-    """The page says ``template`` with these relative errors as its figures, each as
-    another machine moves it (identify_check.same_figure)."""
+def _says(words: str, template: str, *figures: float, percent: bool = True) -> None:
+    """The page says ``template`` with these figures (relative errors, shown in %, or as
+    they are), each as another machine moves it (identify_check.same_figure)."""
     said = ic.figures_said(words, template)
     assert said is not None, f'the page does not say {template!r}'
-    run = [abs(e) * 100 for e in errors]
+    run = [abs(e) * 100 if percent else e for e in figures]
     assert all(ic.same_figure(x, y) for x, y in zip(said, run)), (template, said, run)

@@ -147,6 +147,9 @@ def _one(args: tuple[int, dict, str]) -> dict:
         return {'draw': i, 'refused': str(exc)}
     theta_0 = base.configuration.theta_0
     names = [u.name for u in identify.UNKNOWNS]
+    # The fit's cost at the drawn values: where it is low and the fit's high, the search
+    # stopped short; where both are high, the model does not describe the bag.
+    at_truth = identify.Problem(base, [data], {}).residuals({k: true_value(values, k, theta_0) for k in names})
     errors = {k: ident.values[k] / true_value(values, k, theta_0) - 1.0 for k in names}
     covered = {k: ident.intervals[k][0] <= true_value(values, k, theta_0) <= ident.intervals[k][1] for k in names}
     noise = {'identified': ident.values[identify.NOISE], 'true': values['sensors.encoder_noise']}
@@ -160,7 +163,8 @@ def _one(args: tuple[int, dict, str]) -> dict:
         told = prediction(scenario, datasheet, SEED_BASE + i, params=path, duration=PREDICT_DURATION)
         given[label] = {'true_mse': truth, 'identified_mse': told, 'error': told / truth - 1.0}
     return {'draw': i, 'errors': errors, 'covered': covered, 'not_identified': ident.not_identified,
-            'cost': ident.cost, 'poor_fit': ident.poor_fit, 'encoder_noise': noise, 'seconds': ident.seconds,
+            'cost': ident.cost, 'cost_at_truth': float(np.mean(at_truth ** 2)), 'poor_fit': ident.poor_fit,
+            'encoder_noise': noise, 'seconds': ident.seconds,
             'predicted': predicted, 'datasheet_given': given}
 
 
@@ -204,6 +208,11 @@ def check(accepted: int = 20, seed: int = DRAW_SEED, workers: int = 2, limit: in
                         'worst': float(max(abs(r['errors'][k]) for r in fitted)),
                         'worst_good': float(max((abs(r['errors'][k]) for r in good), default=math.nan))}
                     for k in GOALS}
+
+    def span(rows: list[dict], key: str) -> tuple[float, float]:
+        return min((r[key] for r in rows), default=math.nan), max((r[key] for r in rows), default=math.nan)
+    out['cost_good'] = span(good, 'cost')
+    out['poor_cost_at_truth'] = span([r for r in fitted if r['poor_fit']], 'cost_at_truth')
     off = [r['encoder_noise']['identified'] - r['encoder_noise']['true'] for r in good]
     out['noise_off'] = (min(off, default=math.nan), max(off, default=math.nan))    # counts, good fits
     out['coverage'] = {k: float(np.mean([r['covered'][k] for r in fitted])) for k in fitted[0]['errors']}
