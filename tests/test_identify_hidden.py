@@ -39,13 +39,20 @@ def assert_the_pages_say(result: dict) -> None:
     assert ic.table_differences(shown, result) == [], '\n'.join(ic.table(result))
     fits = {r['draw']: r for r in result['results'] if 'errors' in r}
     poor = sorted(i for i, r in fits.items() if r['poor_fit'])
-    assert poor == [7, 15, 21, 32, 38] and '(draws 21 and 38)' in text and '(draws 7 and 32)' in text
+    assert poor == [7, 15, 32, 38] and '(draw 38)' in text and '(draws 7 and 32)' in text
     assert 'a pretension of 12 N (draw 15)' in text
     words = ' '.join(text.split())
     # The poor fits are the search's: at the drawn values their cost is a good fit's.
-    _says(words, 'At the values drawn these five bags cost {}–{}, where the 15 good fits end at {}–{}:',
+    _says(words, 'At the values drawn these four bags cost {}–{}, where the 16 good fits end at {}–{}:',
           *result['poor_cost_at_truth'], *result['cost_good'], percent=False)
     assert result['poor_cost_at_truth'][1] < identify.POOR_FIT, result['poor_cost_at_truth']
+    goals = result['goals']
+    _says(words, 'finds the tendon stiffness within {} and the pretension within {} on the fits it does not flag',
+          goals['tendon.stiffness']['worst_good'], goals['sensors.pretension']['worst_good'])
+    _says(words, 'The 16 fits not flagged are within {}.', max(g['worst_good'] for g in goals.values()))
+    covers = [result['coverage'][k] for k in ic.GOALS]
+    _says(words, 'The 95 % intervals hold the truth in {}–{} of the draws for these five', min(covers), max(covers),
+          coverage=True)
     assert f"{result['refused']} of the {result['draws']} draws were refused" in words
     # The prose on the predictions: each figure it names is this run's (as another machine
     # moves it: identify_check.same_figure).
@@ -85,10 +92,10 @@ def _shown_table(text: str, n: int) -> list[str]:
     return [line[4:] for line in lines[first:first + n]]
 
 
-def _says(words: str, template: str, *figures: float, percent: bool = True) -> None:
-    """The page says ``template`` with these figures (relative errors, shown in %, or as
-    they are), each as another machine moves it (identify_check.same_figure)."""
+def _says(words: str, template: str, *figures: float, percent: bool = True, coverage: bool = False) -> None:
+    """The page says ``template`` with these figures (fractions, shown in %, or as they
+    are), each as another machine moves it (identify_check.same_figure)."""
     said = ic.figures_said(words, template)
     assert said is not None, f'the page does not say {template!r}'
     run = [abs(e) * 100 if percent else e for e in figures]
-    assert all(ic.same_figure(x, y) for x, y in zip(said, run)), (template, said, run)
+    assert all(ic.same_figure(x, y, coverage=coverage) for x, y in zip(said, run)), (template, said, run)

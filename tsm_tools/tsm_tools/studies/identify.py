@@ -22,7 +22,8 @@ period, the pulleys, the motor's datasheet values, the command latency), and the
    residuals on both encoders and both loadcells, each over its noise (an encoder's
    quantization Δx/√12, a loadcell's noise estimated from the data). Steps 3 and 4 run
    ROUNDS times, each from the best optimum so far with another seed, and up to
-   MAX_ROUNDS while the fit is poor (:data:`POOR_FIT`); the best is kept. The encoders'
+   MAX_ROUNDS while the fit is poor (:data:`POOR_FIT`), those trying a wider
+   finite-difference step too (:data:`DIFF_STEPS`); the best is kept. The encoders'
    read-head noise then follows from the white part of the residuals (:func:`encoder_noise`).
 5. **Intervals** from the Jacobian at the optimum, J over every unknown (the fitted ones
    and those held at the base value because they barely move an output):
@@ -111,6 +112,10 @@ ACTUATOR = {'tendon.damping': (1e-2, 20.0), 'motor.coulomb': (1e-3, 5e-2), 'moto
 ACTUATOR_TRIALS = 150
 ROUNDS = 2                         # steps 3 and 4 again from the best optimum so far (the best kept) ...
 MAX_ROUNDS = 4                     # ... and again, up to this many, while the fit is poor
+# The whole-plant fit's finite-difference steps (of each internal coordinate) by round,
+# the best fit of a round's kept: a poor fit's rounds try a wider one too, which steps over
+# the small-scale roughness that the stick-slip transitions give the simulation error.
+DIFF_STEPS = ((1e-3,), (1e-3,), (1e-3, 1e-2), (1e-3, 3e-2))
 SAME_OPTIMUM = 1.5                 # rounds within this factor of the best cost count for its spread
 NOISE = 'sensors.encoder_noise'    # from the residuals, not fitted (encoder_noise)
 ACTUATOR_WINDOW = 48.0             # s: the triangles and the steps of the rig-identify program
@@ -321,8 +326,8 @@ def direct(problem: Problem) -> dict[str, float]:
     return out
 
 
-def _fit(problem: Problem, start: dict[str, float], free: Sequence[str], residuals, max_nfev: int
-         ) -> tuple[dict[str, float], float]:
+def _fit(problem: Problem, start: dict[str, float], free: Sequence[str], residuals, max_nfev: int,
+         diff_step: float = 1e-3) -> tuple[dict[str, float], float]:
     units = [BY_NAME[n] for n in free if n not in problem.held]
     if not units:
         return dict(start), float(np.mean(residuals(start) ** 2))
@@ -332,7 +337,7 @@ def _fit(problem: Problem, start: dict[str, float], free: Sequence[str], residua
     def values(z: np.ndarray) -> dict[str, float]:
         return {**start, **{u.name: problem.to_value(u, float(v)) for u, v in zip(units, z)}}
 
-    fit = least_squares(lambda z: residuals(values(z)), z0, bounds=(lo, hi), diff_step=1e-3, x_scale='jac',
+    fit = least_squares(lambda z: residuals(values(z)), z0, bounds=(lo, hi), diff_step=diff_step, x_scale='jac',
                         max_nfev=max_nfev)
     return values(fit.x), float(np.mean(fit.fun ** 2))
 
@@ -446,8 +451,12 @@ def identify(base: PlantParams, data: Sequence[RigData], *, held: dict[str, floa
     rounds: list[tuple[dict[str, float], float]] = []
     while len(rounds) < ROUNDS or len(rounds) < MAX_ROUNDS and min(r[1] for r in rounds) > POOR_FIT:
         values = _actuator_search(problem, values, steps, len(rounds))
-        values, cost = _fit(problem, values, fitted, problem.residuals, max_nfev)
-        steps.append(f'whole plant: cost {cost:.4g} ({problem.evaluations} simulations so far)')
+        tries = []
+        for step in DIFF_STEPS[min(len(rounds), len(DIFF_STEPS) - 1)]:
+            tries.append(_fit(problem, values, fitted, problem.residuals, max_nfev, step))
+            steps.append(f'whole plant (difference step {step:g}): cost {tries[-1][1]:.4g} '
+                         f'({problem.evaluations} simulations so far)')
+        values, cost = min(tries, key=lambda t: t[1])
         rounds.append((values, cost))
         values = min(rounds, key=lambda r: r[1])[0]      # the next round from the best so far
     values, cost = min(rounds, key=lambda r: r[1])
