@@ -78,11 +78,8 @@ def assert_the_pages_say(result: dict) -> None:
         found = re.search(r'comes out ([−+]\d\.\d+) to ([−+]\d\.\d+) counts off', said)
         assert found, 'the noise estimate\'s range is not said'
         shown = [float(x.replace('−', '-')) for x in found.groups()]
-        assert all(abs(x - y) <= NOISE_SAME for x, y in zip(shown, result['noise_off'])), (shown, result['noise_off'])
-
-
-# Counts: the noise estimate's range as another machine moves it (identify_check.SAME_*).
-NOISE_SAME = 0.01
+        off = result['noise_off']
+        assert all(abs(x - y) <= ic.SAME_NOISE for x, y in zip(shown, off)), (shown, off)
 
 
 def _shown_table(text: str, n: int) -> list[str]:

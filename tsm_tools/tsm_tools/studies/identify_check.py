@@ -253,6 +253,7 @@ def table(result: dict) -> list[str]:
 SAME_POINTS = 1.0
 SAME_SHARE = 0.15
 SAME_COVERAGE = 10.0
+SAME_NOISE = 0.01        # counts: the read-head noise estimate's range
 _FIGURE = r'(\d+(?:\.\d+)?) ?%'
 
 
@@ -300,8 +301,12 @@ def figures_said(text: str, template: str) -> list[float] | None:
 if __name__ == '__main__':
     import argparse
     p = argparse.ArgumentParser(description='the identification check of docs/identification.md')
-    p.add_argument('--draws', type=int, default=20, help='identified draws to reach (default 20)')
-    p.add_argument('--workers', type=int, default=2)
+    def at_least_one(text: str) -> int:
+        if not text.isdigit() or int(text) < 1:
+            raise argparse.ArgumentTypeError(f'must be a whole number of at least 1 (got {text!r})')
+        return int(text)
+    p.add_argument('--draws', type=at_least_one, default=20, help='identified draws to reach (default 20)')
+    p.add_argument('--workers', type=at_least_one, default=2)
     p.add_argument('--json', action='store_true')
     a = p.parse_args()
     res = check(a.draws, workers=a.workers)
